@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+project(macmappo VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(MACMAPPO_WERROR "Treat warnings in macmappo's own targets as errors" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+include(cmake/Macmappo.cmake)
+
+find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+
+enable_testing()
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_subdirectory(common)
+add_subdirectory(actor)
+# add_subdirectory(bench)
+
+# the single CLI: git-style subcommands registered by each library
+add_executable(macmappo macmappo_main.cc)
+macmappo_target_defaults(macmappo)
+target_link_libraries(macmappo PRIVATE macmappo::actor_env)
+
+add_subdirectory(tests)

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The main job: installs missing dependencies, builds, and trains Macro-Action MAPPO on
+# simple_spread (N=3) with one learner and one worker process per core. Arguments are passed to
+# `macmappo train` (for example `--workers 4` or `lr=5e-4`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/build.sh
+exec build/bin/macmappo train "$@"
