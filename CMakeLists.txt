@@ -29,11 +29,11 @@ include(GoogleTest)
 
 add_subdirectory(common)
 add_subdirectory(actor)
-# add_subdirectory(bench)
+add_subdirectory(bench)
 
 # the single CLI: git-style subcommands registered by each library
 add_executable(macmappo macmappo_main.cc)
 macmappo_target_defaults(macmappo)
-target_link_libraries(macmappo PRIVATE macmappo::actor_env)
+target_link_libraries(macmappo PRIVATE macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)
 
 add_subdirectory(tests)

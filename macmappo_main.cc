@@ -1,1 +1,38 @@
-int main() { return 0; }
+// The macmappo CLI: git-style subcommands registered by each library. Exit codes: 0 ok,
+// 1 runtime failure, 2 bad usage (flags, config, key=value overrides).
+#include <cstdio>
+#include <exception>
+#include <stdexcept>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "actor/cli/commands.h"
+#include "bench/commands.h"
+
+int main(int argc, char** argv) {
+  // logs go to stderr; stdout is only for each command's output
+  spdlog::set_default_logger(spdlog::stderr_color_mt("macmappo"));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+
+  CLI::App app{"macmappo: Macro-Action MAPPO on the Multi-Agent Particle Environments"};
+  app.require_subcommand(1);
+  app.fallthrough(false);
+  int exit_code = 0;
+  macmappo::actor::RegisterActorCommands(app, exit_code);
+  macmappo::bench::RegisterBenchCommands(app, exit_code);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    spdlog::critical("{}", e.what());
+    return 1;
+  }
+  return exit_code;
+}

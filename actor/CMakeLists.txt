@@ -1,1 +1,2 @@
 add_subdirectory(env)
+add_subdirectory(cli)

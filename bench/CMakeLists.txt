@@ -1,0 +1,8 @@
+# macmappo::bench — `macmappo bench ...` measurements.
+macmappo_add_library(bench
+  commands.cc
+  env_bench.cc
+)
+target_link_libraries(macmappo_bench
+  PUBLIC macmappo::actor_env CLI11::CLI11
+  PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)

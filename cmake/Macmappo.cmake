@@ -23,6 +23,7 @@ function(macmappo_add_test name)
   add_executable(${name} ${T_SOURCES})
   macmappo_target_defaults(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     MACMAPPO_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     MACMAPPO_CLI_PATH="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/macmappo")

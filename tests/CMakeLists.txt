@@ -1,4 +1,14 @@
+# One test binary per library; every test registers through macmappo_add_test.
 macmappo_add_test(actor_env_test
   SOURCES
+    actor/env/env_test.cc
     actor/env/golden_test.cc
-  LIBS macmappo::actor_env)
+    actor/env/numpy_rng_test.cc
+  LIBS macmappo::actor_env nlohmann_json::nlohmann_json)
+
+macmappo_add_test(cli_test
+  SOURCES
+    cli/env_commands_test.cc
+  LIBS nlohmann_json::nlohmann_json
+  LABELS cli)
+add_dependencies(cli_test macmappo)

@@ -238,6 +238,9 @@ GoldenFileResult ReplayGoldenFile(const std::string& path) {
   } catch (const json::exception& e) {
     throw std::runtime_error(path + ": not valid JSON: " + e.what());
   }
+  if (!file.is_object() || !file.contains("episodes")) {
+    throw NotATraceError(path + ": not a golden trace (no \"episodes\")");
+  }
   try {
     if (file.value("format_version", 0) != 1) {
       throw std::runtime_error("format_version is not 1");

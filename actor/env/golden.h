@@ -3,6 +3,8 @@
 // `macmappo mpe-check`.
 #pragma once
 
+#include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,12 @@ struct GoldenFileResult {
   int64_t values_compared = 0;        // numbers compared (positions, velocities, comm, obs, ...)
   int64_t rewards_within_tolerance = 0;  // exp-path rewards equal only within kExpRewardTol
   std::vector<std::string> failures;  // first mismatches, "episode E step T: what" (capped)
+};
+
+// Thrown by ReplayGoldenFile for a JSON file that is not a trace (no "episodes", e.g. index.json).
+class NotATraceError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 // Tolerance for simple_tag / simple_world_comm rewards, whose bound() goes through exp and can

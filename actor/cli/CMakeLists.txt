@@ -1,0 +1,6 @@
+# macmappo::actor_cli — actor-side subcommands of the macmappo CLI.
+macmappo_add_library(actor_cli
+  commands.cc
+  mpe_check.cc
+)
+target_link_libraries(macmappo_actor_cli PUBLIC macmappo::actor_env CLI11::CLI11 PRIVATE spdlog::spdlog)
