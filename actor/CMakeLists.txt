@@ -1,2 +1,3 @@
 add_subdirectory(env)
+add_subdirectory(macro)
 add_subdirectory(cli)

@@ -7,7 +7,9 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "actor/cli/overrides.h"
 #include "bench/env_bench.h"
+#include "bench/macro_bench.h"
 #include "common/kv.h"
 
 namespace macmappo::bench {
@@ -55,6 +57,53 @@ int RunEnvBenchCommand(const EnvBenchFlags& f) {
   return 0;
 }
 
+struct MacroBenchFlags {
+  std::string scenario = "simple_spread";
+  std::string controller = "axis_alternating";
+  int num_envs = 64;
+  double seconds = 3.0;
+  int runs = 5;
+  bool json = false;
+  std::vector<std::string> overrides;
+};
+
+int RunMacroBenchCommand(const MacroBenchFlags& f) {
+  common::KeyValues kv;
+  common::ParseKeyValues(f.overrides, kv);
+  kv["controller"] = f.controller;
+  const actor::EnvAndMacroConfig cfg = actor::ParseEnvAndMacro(f.scenario, kv);
+  MacroBenchConfig c;
+  c.scenario = f.scenario;
+  c.params = cfg.params;
+  c.macro = cfg.macro;
+  c.num_envs = f.num_envs;
+  c.seconds = f.seconds;
+  c.runs = f.runs;
+  const MacroBenchResult r = RunMacroBench(c);
+  const double ratio = r.env_steps_per_second / r.macro_env_steps_per_second;
+  nlohmann::json j;
+  j["bench"] = "macro";
+  j["scenario"] = c.scenario;
+  j["controller"] = f.controller;
+  j["num_envs"] = c.num_envs;
+  j["env_steps_per_second"] = r.env_steps_per_second;
+  j["macro_env_steps_per_second"] = r.macro_env_steps_per_second;
+  j["decisions_per_second"] = r.decisions_per_second;
+  j["transitions_per_second"] = r.transitions_per_second;
+  j["wrapper_time_ratio"] = ratio;  // wrapper time per primitive step / plain env time per step
+  j["env_runs"] = r.env_runs;
+  j["macro_runs"] = r.macro_runs;
+  if (f.json) {
+    std::cout << j.dump() << std::endl;
+  } else {
+    std::printf("bench macro: %s, %s: env %.0f steps/s, wrapper %.0f steps/s (%.2fx time per "
+                "step), %.0f decisions/s\n",
+                c.scenario.c_str(), f.controller.c_str(), r.env_steps_per_second,
+                r.macro_env_steps_per_second, ratio, r.decisions_per_second);
+  }
+  return 0;
+}
+
 }  // namespace
 
 void RegisterBenchCommands(CLI::App& app, int& exit_code) {
@@ -78,6 +127,26 @@ void RegisterBenchCommands(CLI::App& app, int& exit_code) {
   env->add_flag("--json", env_flags->json, "Print one JSON object");
   env->add_option("params", env_flags->params, "Scenario parameters as key=value (e.g. N=3)");
   env->callback([env_flags, &exit_code] { exit_code = RunEnvBenchCommand(*env_flags); });
+
+  auto mf = std::make_shared<MacroBenchFlags>();
+  CLI::App* macro = bench->add_subcommand(
+      "macro", "Plain env vs the macro-action wrapper over it (random macro-actions), one run");
+  macro->add_option("--scenario", mf->scenario, "Scenario name")->capture_default_str();
+  macro->add_option("--controller", mf->controller, "Low-level controller")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous"}));
+  macro->add_option("--num-envs", mf->num_envs, "Envs stepped in turn")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  macro->add_option("--seconds", mf->seconds, "Measuring time per side [s]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 3600.0));
+  macro->add_option("--runs", mf->runs, "Timed runs per side; medians are reported")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  macro->add_flag("--json", mf->json, "Print one JSON object");
+  macro->add_option("overrides", mf->overrides, "key=value scenario parameters and macro settings");
+  macro->callback([mf, &exit_code] { exit_code = RunMacroBenchCommand(*mf); });
 }
 
 }  // namespace macmappo::bench

@@ -2,4 +2,6 @@
 macmappo_add_library(common
   check.cc
   kv.cc
+  task_spec.cc
+  transition.cc
 )

@@ -9,6 +9,13 @@ macmappo_add_test(actor_env_test
 macmappo_add_test(cli_test
   SOURCES
     cli/env_commands_test.cc
+    cli/macro_commands_test.cc
   LIBS nlohmann_json::nlohmann_json
   LABELS cli)
 add_dependencies(cli_test macmappo)
+
+macmappo_add_test(actor_macro_test
+  SOURCES
+    actor/macro/controller_test.cc
+    actor/macro/macro_env_test.cc
+  LIBS macmappo::actor_macro)

@@ -2,5 +2,9 @@
 macmappo_add_library(actor_cli
   commands.cc
   mpe_check.cc
+  overrides.cc
+  rollout.cc
 )
-target_link_libraries(macmappo_actor_cli PUBLIC macmappo::actor_env CLI11::CLI11 PRIVATE spdlog::spdlog)
+target_link_libraries(macmappo_actor_cli
+  PUBLIC macmappo::actor_env macmappo::actor_macro CLI11::CLI11
+  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)

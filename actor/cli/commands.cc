@@ -3,6 +3,8 @@
 #include <memory>
 #include <string>
 
+#include "actor/cli/rollout.h"
+
 namespace macmappo::actor {
 
 void RegisterActorCommands(CLI::App& app, int& exit_code) {
@@ -19,6 +21,28 @@ void RegisterActorCommands(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(0, 1000));
   check->callback([mpe, &exit_code] { exit_code = RunMpeCheck(mpe->golden, mpe->show); });
+
+  // rollout
+  auto ro = std::make_shared<RolloutFlags>();
+  CLI::App* rollout = app.add_subcommand(
+      "rollout", "Run episodes with a policy and dump every step and macro-transition (JSONL)");
+  rollout->add_option("--scenario", ro->scenario, "Scenario name")->capture_default_str();
+  rollout->add_option("--mode", ro->mode, "macro or primitive")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"macro", "primitive"}));
+  rollout->add_option("--policy", ro->policy, "Policy: random")->capture_default_str();
+  rollout->add_option("--controller", ro->controller,
+                      "Low-level controller (default: axis_alternating)")
+      ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous"}));
+  rollout->add_option("--episodes", ro->episodes, "Episodes to run")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000000));
+  rollout->add_option("--seed", ro->seed, "Env and policy seed")->capture_default_str();
+  rollout->add_option("--dump", ro->dump, "Write JSON lines here (step and macro records)");
+  rollout->add_option("overrides", ro->overrides,
+                      "key=value scenario parameters (N=3, max_cycles=25, ...) and macro settings "
+                      "(gamma=0.99, max_macro_steps=10, macro_sync=async, ...)");
+  rollout->callback([ro, &exit_code] { exit_code = RunRollout(*ro); });
 }
 
 }  // namespace macmappo::actor

@@ -1,5 +1,6 @@
 #include "actor/env/scenario.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -126,7 +127,10 @@ ScenarioParams ParseScenarioParams(const std::string& scenario, const common::Ke
   allowed.push_back("max_cycles");
   allowed.push_back("continuous_actions");
   for (const auto& [key, value] : kv) {
-    common::ParseChoice("parameter of " + scenario, key, allowed);
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      throw std::invalid_argument("unknown key '" + key + "' for " + scenario +
+                                  " (scenario parameters: " + common::Join(allowed) + ")");
+    }
     const std::string k = scenario + "." + key;
     if (key == "max_cycles") p.max_cycles = static_cast<int>(common::ParseInt(k, value, 1, 1000000));
     if (key == "continuous_actions") p.continuous_actions = common::ParseBool(k, value);

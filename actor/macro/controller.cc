@@ -1,0 +1,87 @@
+#include "actor/macro/controller.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace macmappo::actor::macro {
+namespace {
+
+// discrete move directions (SPEC §3): 0 no-op, 1 -x, 2 +x, 3 -y, 4 +y
+constexpr double kDirX[5] = {0, -1, 1, 0, 0};
+constexpr double kDirY[5] = {0, 0, 0, -1, 1};
+
+}  // namespace
+
+PrimitiveMove AxisAlternatingController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
+                                             int steps_taken, const AgentDynamics& dyn) const {
+  PrimitiveMove m;
+  // error of the rest point: where coasting from here would stop
+  const double coast = dyn.dt_s / dyn.damping;
+  const double ex = target.x - (pos.x + vel.x * coast);
+  const double ey = target.y - (pos.y + vel.y * coast);
+  const bool open_x = std::abs(ex) > tol_;
+  const bool open_y = std::abs(ey) > tol_;
+  const bool prefer_x = steps_taken % 2 == 0;
+  // preferred axis if open, else the other one, else no-op
+  if (open_x && (prefer_x || !open_y)) {
+    m.move = ex > 0 ? 2 : 1;
+  } else if (open_y) {
+    m.move = ey > 0 ? 4 : 3;
+  }
+  return m;
+}
+
+PrimitiveMove GreedyDiscreteController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
+                                            int, const AgentDynamics& dyn) const {
+  PrimitiveMove m;
+  double best = 0.0;
+  const double keep = 1.0 - dyn.damping;
+  for (int a = 0; a < 5; ++a) {
+    // one-step prediction of the action's effect
+    double vx = vel.x * keep + (kDirX[a] * dyn.sensitivity / dyn.mass) * dyn.dt_s;
+    double vy = vel.y * keep + (kDirY[a] * dyn.sensitivity / dyn.mass) * dyn.dt_s;
+    if (dyn.max_speed >= 0.0) {
+      const double s = std::sqrt(vx * vx + vy * vy);
+      if (s > dyn.max_speed) {
+        vx = vx / s * dyn.max_speed;
+        vy = vy / s * dyn.max_speed;
+      }
+    }
+    const double px = pos.x + vel.x * dyn.dt_s + vx * dyn.dt_s;
+    const double py = pos.y + vel.y * dyn.dt_s + vy * dyn.dt_s;
+    const double d = (px - target.x) * (px - target.x) + (py - target.y) * (py - target.y);
+    if (a == 0 || d < best) {
+      best = d;
+      m.move = a;
+    }
+  }
+  return m;
+}
+
+PrimitiveMove PdContinuousController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
+                                          int, const AgentDynamics&) const {
+  PrimitiveMove m;
+  m.continuous = true;
+  const double ax = std::clamp(kp_ * (target.x - pos.x) - kd_ * vel.x, -1.0, 1.0);
+  const double ay = std::clamp(kp_ * (target.y - pos.y) - kd_ * vel.y, -1.0, 1.0);
+  m.box[0] = 0.0;
+  m.box[1] = std::max(0.0, -ax);
+  m.box[2] = std::max(0.0, ax);
+  m.box[3] = std::max(0.0, -ay);
+  m.box[4] = std::max(0.0, ay);
+  return m;
+}
+
+std::unique_ptr<Controller> MakeController(const MacroConfig& config) {
+  switch (config.controller) {
+    case ControllerKind::kAxisAlternating:
+      return std::make_unique<AxisAlternatingController>(config.EffectiveAxisTolerance());
+    case ControllerKind::kGreedyDiscrete:
+      return std::make_unique<GreedyDiscreteController>();
+    case ControllerKind::kPdContinuous:
+      return std::make_unique<PdContinuousController>(config.pd_kp, config.pd_kd);
+  }
+  return nullptr;
+}
+
+}  // namespace macmappo::actor::macro

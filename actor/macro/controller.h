@@ -1,0 +1,89 @@
+// Low-level controllers: turn a macro-action's target waypoint into one primitive action per
+// step. Each is a pure function of (target, agent state, steps taken): no clock, no RNG, no state.
+#pragma once
+
+#include <memory>
+
+#include "actor/env/world.h"
+#include "actor/macro/macro_config.h"
+
+namespace macmappo::actor::macro {
+
+using env::Vec2;
+
+// The agent's physical constants the controllers predict with (MPE dynamics, SPEC §2.4).
+struct AgentDynamics {
+  double sensitivity = 5.0;  // force per unit action (accel, else 5)
+  double mass = 1.0;         // [kg]
+  double max_speed = -1.0;   // [world units / s]; < 0: unclamped
+  double dt_s = 0.1;         // [s]
+  double damping = 0.25;     // velocity damping per step
+};
+
+// One primitive movement command. Discrete: `move` in 0..4 = no-op, -x, +x, -y, +y (SPEC §3).
+// Continuous: `box` = [noop, -x, +x, -y, +y], each in [0, 1].
+struct PrimitiveMove {
+  bool continuous = false;
+  int move = 0;
+  double box[5] = {0, 0, 0, 0, 0};
+};
+
+// A controller. Implementations are stateless and thread-compatible.
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  // The command for this step toward `target`, given position `pos`, velocity `vel` and the
+  // number of primitive steps this macro-action has already taken.
+  virtual PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
+                            const AgentDynamics& dyn) const = 0;
+};
+
+// `axis_alternating` (the research's controller). MPE agents keep momentum, so the rule works on
+// the rest point r = pos + vel * dt / damping, where the agent would stop if it coasted from now
+// (sum of dt v (1 - damping)^k); at rest r = pos. With e = target - r and tolerance tol:
+//   - an axis is "open" when |e_axis| > tol (strictly);
+//   - on even steps_taken the x axis is preferred, on odd steps the y axis;
+//   - the preferred axis moves if open, otherwise the other axis moves if open, otherwise no-op;
+//   - the move is one unit toward the target on that axis: +x if e.x > 0, else -x (same for y).
+// At overshoot (of the rest point) the sign of e flips, so the next move on that axis points back
+// toward the target, which brakes; the macro-action's reach test (on the real position) and
+// max_macro_steps end it.
+// From (2, 2) toward (3, 5) on a unit grid (tol < 1) it moves +x, +y, +y, +y.
+class AxisAlternatingController final : public Controller {
+ public:
+  // `axis_tolerance` >= 0 [world units].
+  explicit AxisAlternatingController(double axis_tolerance) : tol_(axis_tolerance) {}
+  PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
+                    const AgentDynamics& dyn) const override;
+
+ private:
+  double tol_;
+};
+
+// `greedy_discrete`: picks the discrete move (no-op first, so it can brake) that minimises the
+// distance to the target one step ahead of the action's effect under MPE dynamics: with
+// v' = clamp((1 - damping) v + dt sensitivity dir / mass), the predicted position is
+// pos + dt v + dt v' (positions move with the old velocity, so an action shows after two
+// steps). Ties go to the lower move index. Contact forces are not predicted.
+class GreedyDiscreteController final : public Controller {
+ public:
+  PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
+                    const AgentDynamics& dyn) const override;
+};
+
+// `pd_continuous`: a = kp (target - pos) - kd vel per axis, clipped to [-1, 1], sent through the
+// continuous action path as box = [0, max(0, -a.x), max(0, a.x), max(0, -a.y), max(0, a.y)].
+class PdContinuousController final : public Controller {
+ public:
+  PdContinuousController(double kp, double kd) : kp_(kp), kd_(kd) {}
+  PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
+                    const AgentDynamics& dyn) const override;
+
+ private:
+  double kp_, kd_;
+};
+
+// The controller `config.controller` selects, with its parameters from `config`.
+std::unique_ptr<Controller> MakeController(const MacroConfig& config);
+
+}  // namespace macmappo::actor::macro

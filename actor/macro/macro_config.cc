@@ -1,0 +1,98 @@
+#include "actor/macro/macro_config.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace macmappo::actor::macro {
+
+const char* ControllerName(ControllerKind k) {
+  switch (k) {
+    case ControllerKind::kAxisAlternating:
+      return "axis_alternating";
+    case ControllerKind::kGreedyDiscrete:
+      return "greedy_discrete";
+    case ControllerKind::kPdContinuous:
+      return "pd_continuous";
+  }
+  return "?";
+}
+
+const std::vector<std::string>& MacroKeys() {
+  static const std::vector<std::string> kKeys = {
+      "mode",          "controller",      "waypoint_mapping", "waypoint_scale", "waypoint_radius",
+      "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
+      "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd"};
+  return kKeys;
+}
+
+double MacroConfig::EffectiveAxisTolerance() const {
+  return axis_tolerance >= 0.0 ? axis_tolerance : reach_tolerance / std::sqrt(2.0);
+}
+
+void MacroConfig::Validate() const {
+  const auto bad = [](const std::string& what) { throw std::invalid_argument(what); };
+  if (!(waypoint_scale > 0.0 && std::isfinite(waypoint_scale))) bad("waypoint_scale must be > 0");
+  if (!(waypoint_radius > 0.0 && std::isfinite(waypoint_radius))) bad("waypoint_radius must be > 0");
+  if (!(reach_tolerance > 0.0 && std::isfinite(reach_tolerance))) bad("reach_tolerance must be > 0");
+  if (!std::isfinite(axis_tolerance)) bad("axis_tolerance must be finite");
+  if (max_macro_steps < 1) bad("max_macro_steps must be >= 1");
+  if (comm_hold_steps < 1) bad("comm_hold_steps must be >= 1");
+  if (!(gamma >= 0.0 && gamma <= 1.0)) bad("gamma must be in [0, 1]");
+  if (!(pd_kp > 0.0 && std::isfinite(pd_kp))) bad("pd_kp must be > 0");
+  if (!(pd_kd >= 0.0 && std::isfinite(pd_kd))) bad("pd_kd must be >= 0");
+}
+
+void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
+  using common::ParseBool;
+  using common::ParseChoice;
+  using common::ParseDouble;
+  using common::ParseInt;
+  for (auto it = kv.begin(); it != kv.end();) {
+    const std::string& k = it->first;
+    const std::string& v = it->second;
+    bool used = true;
+    if (k == "mode") {
+      c.primitive = ParseChoice(k, v, {"macro", "primitive"}) == "primitive";
+    } else if (k == "controller") {
+      const std::string s = ParseChoice(k, v, {"axis_alternating", "greedy_discrete", "pd_continuous"});
+      c.controller = s == "axis_alternating" ? ControllerKind::kAxisAlternating
+                     : s == "greedy_discrete" ? ControllerKind::kGreedyDiscrete
+                                              : ControllerKind::kPdContinuous;
+    } else if (k == "waypoint_mapping") {
+      c.waypoint_mapping = ParseChoice(k, v, {"absolute", "relative"}) == "absolute"
+                               ? WaypointMapping::kAbsolute
+                               : WaypointMapping::kRelative;
+    } else if (k == "waypoint_scale") {
+      c.waypoint_scale = ParseDouble(k, v, 1e-6, 1e6);
+    } else if (k == "waypoint_radius") {
+      c.waypoint_radius = ParseDouble(k, v, 1e-6, 1e6);
+    } else if (k == "reach_tolerance") {
+      c.reach_tolerance = ParseDouble(k, v, 1e-9, 1e6);
+    } else if (k == "axis_tolerance") {
+      c.axis_tolerance = ParseDouble(k, v, 0.0, 1e6);
+    } else if (k == "max_macro_steps") {
+      c.max_macro_steps = static_cast<int>(ParseInt(k, v, 1, 1000000));
+    } else if (k == "comm_hold_steps") {
+      c.comm_hold_steps = static_cast<int>(ParseInt(k, v, 1, 1000000));
+    } else if (k == "macro_sync") {
+      c.sync = ParseChoice(k, v, {"async", "sync"}) == "sync";
+    } else if (k == "gamma") {
+      c.gamma = ParseDouble(k, v, 0.0, 1.0);
+    } else if (k == "collision_in_reward") {
+      c.collision_in_reward = ParseBool(k, v);
+    } else if (k == "reward_source") {
+      c.reward_source = ParseChoice(k, v, {"own", "team"}) == "own" ? RewardSource::kOwn
+                                                                   : RewardSource::kTeam;
+    } else if (k == "pd_kp") {
+      c.pd_kp = ParseDouble(k, v, 1e-9, 1e6);
+    } else if (k == "pd_kd") {
+      c.pd_kd = ParseDouble(k, v, 0.0, 1e6);
+    } else {
+      used = false;
+    }
+    it = used ? kv.erase(it) : std::next(it);
+  }
+  c.Validate();
+}
+
+}  // namespace macmappo::actor::macro

@@ -1,0 +1,62 @@
+// Configuration of the macro-action layer, validated once at the edge.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/kv.h"
+
+namespace macmappo::actor::macro {
+
+// Which low-level controller turns waypoints into primitive actions (controller.h).
+enum class ControllerKind { kAxisAlternating, kGreedyDiscrete, kPdContinuous };
+
+// How a waypoint action a in [-1, 1]^2 becomes a target position.
+enum class WaypointMapping {
+  kAbsolute,  // target = waypoint_scale * a (the arena is [-1, 1]^2)
+  kRelative,  // target = current position + waypoint_radius * a
+};
+
+// Whose reward an agent accumulates over its macro-action.
+enum class RewardSource {
+  kOwn,   // the agent's own per-step reward
+  kTeam,  // the mean of its team's per-step rewards
+};
+
+// Settings of MacroEnv. Every field has a `key=value` override of the same name.
+struct MacroConfig {
+  bool primitive = false;     // mode=primitive: every macro-action is one primitive step
+  ControllerKind controller = ControllerKind::kAxisAlternating;  // controller=
+  WaypointMapping waypoint_mapping = WaypointMapping::kAbsolute;
+  double waypoint_scale = 1.0;    // absolute mapping scale [world units], > 0
+  double waypoint_radius = 0.5;   // relative mapping radius [world units], > 0
+  double reach_tolerance = 0.1;   // a macro-action is reached within this distance [world units]
+  double axis_tolerance = -1.0;   // axis_alternating per-axis tolerance; < 0: reach_tolerance/sqrt 2
+  int max_macro_steps = 10;       // cap on primitive steps per macro-action, >= 1
+  int comm_hold_steps = 5;        // primitive steps a comm-only macro-action lasts, >= 1
+  bool sync = false;              // sync: all agents decide together (default async)
+  double gamma = 0.99;            // discount per primitive step, in [0, 1]
+  bool collision_in_reward = false;  // true restores upstream rewards exactly (no cost split)
+  RewardSource reward_source = RewardSource::kOwn;
+  double pd_kp = 3.0;             // pd_continuous proportional gain [action / world unit], > 0
+  double pd_kd = 1.0;             // pd_continuous derivative gain [action / (world unit / s)], >= 0
+
+  // Throws std::invalid_argument naming the first bad field and what is allowed.
+  void Validate() const;
+  // Effective axis tolerance of axis_alternating.
+  double EffectiveAxisTolerance() const;
+};
+
+// Applies the macro keys of `kv` (mode, controller, waypoint_mapping, waypoint_scale,
+// waypoint_radius, reach_tolerance, axis_tolerance, max_macro_steps, comm_hold_steps,
+// macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd) to `config` and removes
+// them from `kv`. Throws std::invalid_argument naming the key on a bad value.
+void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);
+
+// The keys ApplyMacroOverrides understands.
+const std::vector<std::string>& MacroKeys();
+
+// Names used by the CLI and configs.
+const char* ControllerName(ControllerKind k);
+
+}  // namespace macmappo::actor::macro

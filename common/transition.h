@@ -1,0 +1,89 @@
+// A macro-transition: one agent's macro-action from its start to its end, with everything the
+// learner needs for gamma^tau returns and GAE (DESIGN "MacroTransition").
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace macmappo::common {
+
+// Why a macro-action ended.
+enum class EndReason : uint8_t {
+  kUnspecified = 0,
+  kReached = 1,     // within reach_tolerance of its waypoint
+  kTimedOut = 2,    // ran max_macro_steps (or a comm-only hold / primitive step ran out)
+  kEpisodeEnd = 3,  // unfinished when the episode ended: the terminal flush
+};
+
+// Name used in dumps and logs: "reached", "timed_out", "episode_end".
+const char* EndReasonName(EndReason r);
+
+// Agent `agent`'s macro-action that started at primitive step `start_t` of its episode and lasted
+// `duration` (tau) steps. Rewards and costs cover steps start_t .. start_t + duration - 1.
+struct MacroTransition {
+  // ids
+  int32_t env_id = 0;       // env index within the worker
+  int64_t episode_id = 0;   // per env, counts from 0
+  int32_t agent = 0;        // world order
+  int32_t seq = 0;          // this agent's macro-action index within the episode, from 0
+  int64_t policy_version = 0;  // version of the weights that chose `action`
+
+  // timing
+  int32_t start_t = 0;      // 0-based primitive step index within the episode
+  int32_t duration = 0;     // tau >= 1
+
+  // what the agent saw and did at start_t
+  std::vector<float> obs;       // [obs_dim]
+  std::vector<float> state;     // [state_dim] global state (joint observation)
+  std::vector<float> action;    // [action_dim] raw policy output (unclipped)
+  float log_prob = 0.0f;        // behaviour log-probability of `action`
+
+  // what it got
+  double reward = 0.0;               // sum_k gamma^k r_{start_t + k}
+  double reward_undiscounted = 0.0;  // sum_k r_{start_t + k}
+  double cost = 0.0;                 // sum_k gamma^k c_{start_t + k}
+  double cost_undiscounted = 0.0;    // sum_k c_{start_t + k}
+  double gamma_pow = 1.0;            // gamma^tau
+
+  // how it ended
+  bool terminated = false;  // the episode terminated at start_t + tau (no bootstrap)
+  bool truncated = false;   // the episode hit its time limit at start_t + tau
+  EndReason reason = EndReason::kUnspecified;
+
+  // what it saw at start_t + tau (for bootstrapping)
+  std::vector<float> next_obs;    // [obs_dim]
+  std::vector<float> next_state;  // [state_dim]
+
+  // True when this is the agent's last transition of its episode.
+  bool done() const { return terminated || truncated; }
+};
+
+}  // namespace macmappo::common
+
+namespace macmappo::common {
+
+// A reusable batch of transitions: Clear() keeps every element's buffers, so refilling it in a
+// steady state allocates nothing. Single-threaded.
+class TransitionBatch {
+ public:
+  // Appends a transition (reusing an old element's storage) and returns it for filling.
+  MacroTransition& Add() {
+    if (size_ == items_.size()) items_.emplace_back();
+    return items_[size_++];
+  }
+  // Forgets the contents, keeping capacity.
+  void Clear() { size_ = 0; }
+  size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  const MacroTransition& operator[](size_t i) const { return items_[i]; }
+  MacroTransition& operator[](size_t i) { return items_[i]; }
+  const MacroTransition* begin() const { return items_.data(); }
+  const MacroTransition* end() const { return items_.data() + size_; }
+
+ private:
+  std::vector<MacroTransition> items_;
+  size_t size_ = 0;
+};
+
+}  // namespace macmappo::common

@@ -1,0 +1,366 @@
+// Macro-action accounting, asynchrony, cost channel and terminal flush.
+#include "actor/macro/macro_env.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <random>
+
+namespace macmappo::actor::macro {
+namespace {
+
+using common::EndReason;
+using common::HeadKind;
+using common::MacroTransition;
+
+env::ScenarioParams Params(const std::string& scenario, bool continuous = false) {
+  env::ScenarioParams p;
+  p.continuous_actions = continuous;
+  return env::ResolveScenarioParams(scenario, p);
+}
+
+// A random policy over the task's heads.
+void DecideRandomly(MacroEnv& e, std::mt19937_64& rng) {
+  for (int i : e.deciding()) {
+    std::vector<float> a;
+    for (const auto& h : e.task().agents[i].heads) {
+      if (h.kind == HeadKind::kCategorical) {
+        a.push_back(static_cast<float>(rng() % h.size));
+      } else {
+        for (int d = 0; d < h.size; ++d) a.push_back(std::uniform_real_distribution<float>(-1.2f, 1.2f)(rng));
+      }
+    }
+    e.SetAction(i, a);
+  }
+}
+
+struct Recorded {
+  std::vector<MacroTransition> transitions;
+  std::map<int64_t, std::vector<std::vector<double>>> rewards, costs, env_rewards;  // [episode][t][agent]
+  std::vector<EpisodeStats> episodes;
+};
+
+Recorded RunEpisodes(const std::string& scenario, const MacroConfig& config, int episodes, uint64_t seed,
+             bool continuous = false) {
+  MacroEnv e(scenario, Params(scenario, continuous), config, seed);
+  Recorded rec;
+  e.set_step_observer([&](const StepRecord& s) {
+    rec.rewards[s.episode_id].emplace_back(s.rewards.begin(), s.rewards.end());
+    rec.costs[s.episode_id].emplace_back(s.costs.begin(), s.costs.end());
+    rec.env_rewards[s.episode_id].emplace_back(s.env_rewards.begin(), s.env_rewards.end());
+    EXPECT_EQ(static_cast<int>(rec.rewards[s.episode_id].size()) - 1, s.t);
+  });
+  std::mt19937_64 rng(seed);
+  common::TransitionBatch batch;
+  while (static_cast<int>(rec.episodes.size()) < episodes) {
+    DecideRandomly(e, rng);
+    batch.Clear();
+    const AdvanceResult r = e.Advance(batch);
+    for (const MacroTransition& t : batch) rec.transitions.push_back(t);
+    if (r.episode_ended) rec.episodes.push_back(e.last_episode());
+  }
+  return rec;
+}
+
+struct ModeCase {
+  std::string scenario;
+  std::string mode;  // async, sync, primitive, primitive_continuous, pd
+};
+
+class MacroAccountingTest : public ::testing::TestWithParam<ModeCase> {};
+
+MacroConfig ConfigFor(const std::string& mode) {
+  MacroConfig c;
+  c.sync = mode == "sync";
+  c.primitive = mode == "primitive" || mode == "primitive_continuous";
+  if (mode == "pd") c.controller = ControllerKind::kPdContinuous;
+  if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
+  c.gamma = 0.97;
+  return c;
+}
+
+TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
+  const ModeCase& mc = GetParam();
+  const MacroConfig config = ConfigFor(mc.mode);
+  const Recorded rec = RunEpisodes(mc.scenario, config, 12, 5, mc.mode == "primitive_continuous");
+  const int n = static_cast<int>(rec.episodes.front().returns.size());
+  // group by (episode, agent) in emission order
+  std::map<std::pair<int64_t, int>, std::vector<const MacroTransition*>> by;
+  for (const MacroTransition& t : rec.transitions) by[{t.episode_id, t.agent}].push_back(&t);
+  for (const EpisodeStats& ep : rec.episodes) {
+    const auto& rewards = rec.rewards.at(ep.episode_id);
+    const auto& costs = rec.costs.at(ep.episode_id);
+    ASSERT_EQ(static_cast<int>(rewards.size()), ep.length);
+    for (int i = 0; i < n; ++i) {
+      const auto& ts = by[{ep.episode_id, i}];
+      ASSERT_FALSE(ts.empty());
+      EXPECT_EQ(static_cast<int>(ts.size()), ep.macro_actions[i]) << "macro-action count metric";
+      int t0 = 0;
+      double total_r = 0.0, total_c = 0.0, step_total_r = 0.0, step_total_c = 0.0;
+      for (size_t k = 0; k < ts.size(); ++k) {
+        const MacroTransition& t = *ts[k];
+        // contiguous tiling, sequence numbers, exactly one final transition
+        EXPECT_EQ(t.seq, static_cast<int>(k));
+        EXPECT_EQ(t.start_t, t0);
+        EXPECT_GE(t.duration, 1);
+        EXPECT_EQ(t.done(), k + 1 == ts.size());
+        // sums over its own steps, in step order: exact
+        double r = 0.0, ru = 0.0, c = 0.0, cu = 0.0, g = 1.0;
+        for (int s = t.start_t; s < t.start_t + t.duration; ++s) {
+          r += g * rewards[s][i];
+          ru += rewards[s][i];
+          c += g * costs[s][i];
+          cu += costs[s][i];
+          g *= config.gamma;
+        }
+        EXPECT_EQ(t.reward, r);
+        EXPECT_EQ(t.reward_undiscounted, ru);
+        EXPECT_EQ(t.cost, c);
+        EXPECT_EQ(t.cost_undiscounted, cu);
+        EXPECT_EQ(t.gamma_pow, g);
+        EXPECT_DOUBLE_EQ(t.gamma_pow, std::pow(config.gamma, t.duration));
+        if (config.primitive) {
+          EXPECT_EQ(t.duration, 1);
+        }
+        total_r += t.reward_undiscounted;
+        total_c += t.cost_undiscounted;
+        t0 += t.duration;
+      }
+      for (int s = 0; s < ep.length; ++s) {
+        step_total_r += rewards[s][i];
+        step_total_c += costs[s][i];
+      }
+      // durations sum to the episode length; totals agree (association order differs)
+      EXPECT_EQ(t0, ep.length);
+      EXPECT_NEAR(total_r, step_total_r, 1e-9 * (1.0 + std::abs(step_total_r)));
+      EXPECT_NEAR(total_c, step_total_c, 1e-9);
+      EXPECT_NEAR(ep.returns[i], step_total_r, 1e-9 * (1.0 + std::abs(step_total_r)));
+      EXPECT_TRUE(ts.back()->truncated) << "the final transition carries the truncated flag";
+    }
+  }
+}
+
+std::vector<ModeCase> AllCases() {
+  std::vector<ModeCase> cases;
+  for (const std::string& s : env::ScenarioNames()) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "greedy"}) {
+      cases.push_back({s, m});
+    }
+  }
+  return cases;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllScenariosAndModes, MacroAccountingTest, ::testing::ValuesIn(AllCases()),
+                         [](const auto& info) { return info.param.scenario + "_" + info.param.mode; });
+
+class MacroScenarioTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MacroScenarioTest, PrimitiveWithCollisionsInRewardEqualsThePlainEnv) {
+  MacroConfig c;
+  c.primitive = true;
+  c.collision_in_reward = true;
+  const Recorded rec = RunEpisodes(GetParam(), c, 4, 9);
+  for (const auto& [ep, steps] : rec.rewards) {
+    EXPECT_EQ(steps, rec.env_rewards.at(ep));
+  }
+  for (const MacroTransition& t : rec.transitions) {
+    EXPECT_EQ(t.reward, rec.env_rewards.at(t.episode_id)[t.start_t][t.agent]);
+  }
+}
+
+TEST_P(MacroScenarioTest, SyncModeNeverEndsMacroActionsAtDifferentSteps) {
+  MacroConfig c;
+  c.sync = true;
+  const Recorded rec = RunEpisodes(GetParam(), c, 6, 3);
+  std::map<std::pair<int64_t, int>, std::vector<int>> durations;  // (episode, start_t) -> taus
+  for (const MacroTransition& t : rec.transitions) durations[{t.episode_id, t.start_t}].push_back(t.duration);
+  for (const auto& [key, taus] : durations) {
+    EXPECT_EQ(static_cast<int>(taus.size()), static_cast<int>(rec.episodes.front().returns.size()));
+    for (int tau : taus) EXPECT_EQ(tau, taus.front());
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllScenarios, MacroScenarioTest, ::testing::ValuesIn(env::ScenarioNames()),
+                         [](const auto& info) { return info.param; });
+
+// simple_spread with the agents far apart at rest: (0, 0), (0.8, 0.8), (-0.8, -0.8)
+MacroEnv CraftedSpread(bool sync) {
+  MacroConfig c;
+  c.sync = sync;
+  MacroEnv e("simple_spread", Params("simple_spread"), c, 0);
+  env::WorldState s = e.env().state();
+  s.pos[0] = {0.0, 0.0};
+  s.pos[1] = {0.8, 0.8};
+  s.pos[2] = {-0.8, -0.8};
+  e.ResetToState(s);
+  return e;
+}
+
+TEST(MacroEnvTest, AsyncAgentsEndAtDifferentStepsOnACraftedState) {
+  for (bool sync : {false, true}) {
+    MacroEnv e = CraftedSpread(sync);
+    // agent 0 targets its own position (reached after one step), agents 1 and 2 cross the arena
+    e.SetAction(0, std::vector<float>{0.0f, 0.0f});
+    e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
+    e.SetAction(2, std::vector<float>{0.8f, -0.8f});
+    common::TransitionBatch out;
+    e.Advance(out);
+    if (!sync) {
+      ASSERT_EQ(out.size(), 1u);
+      EXPECT_EQ(out[0].agent, 0);
+      EXPECT_EQ(out[0].duration, 1);
+      EXPECT_EQ(out[0].reason, EndReason::kReached);
+      EXPECT_EQ(e.deciding(), std::vector<int>{0});
+      // the others keep running while agent 0 decides again
+      e.SetAction(0, std::vector<float>{0.0f, 0.0f});
+      out.Clear();
+      e.Advance(out);
+      ASSERT_GE(out.size(), 1u);
+      EXPECT_EQ(out[0].start_t, 1);
+    } else {
+      ASSERT_EQ(out.size(), 3u);
+      for (const auto& t : out) EXPECT_EQ(t.duration, out[0].duration);
+      EXPECT_GT(out[0].duration, 1);
+      EXPECT_EQ(out[0].reason, EndReason::kReached);
+    }
+  }
+}
+
+TEST(MacroEnvTest, TerminalFlushEmitsEveryUnfinishedMacroActionOnce) {
+  // macro-actions longer than the episode: only the flush can end them
+  MacroConfig c;
+  c.max_macro_steps = 1000;
+  c.reach_tolerance = 1e-9;
+  MacroEnv e("simple_spread", Params("simple_spread"), c, 4);
+  for (int i = 0; i < 3; ++i) e.SetAction(i, std::vector<float>{0.99f, 0.99f});
+  common::TransitionBatch out;
+  const AdvanceResult r = e.Advance(out);
+  EXPECT_TRUE(r.episode_ended);
+  EXPECT_EQ(r.primitive_steps, 25);
+  ASSERT_EQ(out.size(), 3u);
+  for (const auto& t : out) {
+    EXPECT_EQ(t.reason, EndReason::kEpisodeEnd);
+    EXPECT_TRUE(t.truncated);
+    EXPECT_FALSE(t.terminated);
+    EXPECT_EQ(t.duration, 25);
+    EXPECT_EQ(t.start_t, 0);
+  }
+  EXPECT_EQ(e.last_episode().macro_actions, (std::vector<int>{1, 1, 1}));
+  // the env was reset: every agent decides in episode 1
+  EXPECT_EQ(e.deciding(), (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(e.episode_id(), 1);
+}
+
+TEST(MacroEnvTest, SpreadCollisionsMoveFromRewardToCost) {
+  MacroConfig split;
+  split.primitive = true;
+  MacroConfig kept = split;
+  kept.collision_in_reward = true;
+  env::ScenarioParams p = Params("simple_spread");
+  // agents 0 and 1 overlap at reset
+  for (const MacroConfig& c : {split, kept}) {
+    MacroEnv e("simple_spread", p, c, 2);
+    env::WorldState s = e.env().state();
+    (void)s;
+  }
+  const Recorded a = RunEpisodes("simple_spread", split, 30, 1);
+  const Recorded b = RunEpisodes("simple_spread", kept, 30, 1);
+  double cost = 0.0;
+  const double lr = 0.5;
+  for (const auto& [ep, steps] : a.rewards) {
+    for (size_t t = 0; t < steps.size(); ++t) {
+      for (int i = 0; i < 3; ++i) {
+        const double c = a.costs.at(ep)[t][i];
+        cost += c;
+        // kept = G (1 - lr) - c lr; split = G (1 - lr)
+        EXPECT_NEAR(b.rewards.at(ep)[t][i], steps[t][i] - c * lr, 1e-12);
+        EXPECT_EQ(a.env_rewards.at(ep)[t][i], b.rewards.at(ep)[t][i]);
+      }
+    }
+  }
+  EXPECT_GT(cost, 0.0) << "random spread episodes should contain collisions";
+}
+
+TEST(MacroEnvTest, BadActionsAreRejected) {
+  MacroEnv e("simple_reference", Params("simple_reference"), MacroConfig{}, 0);
+  EXPECT_THROW(e.SetAction(0, std::vector<float>{0.1f, 0.2f}), std::invalid_argument);
+  EXPECT_THROW(e.SetAction(0, std::vector<float>{0.1f, std::numeric_limits<float>::quiet_NaN(), 0.0f}),
+               std::invalid_argument);
+  EXPECT_THROW(e.SetAction(0, std::vector<float>{std::numeric_limits<float>::infinity(), 0.0f, 0.0f}),
+               std::invalid_argument);
+  EXPECT_THROW(e.SetAction(7, std::vector<float>{0, 0, 0}), std::invalid_argument);
+  common::TransitionBatch out;
+  EXPECT_THROW(e.Advance(out), std::logic_error) << "agents have not decided";
+  MacroConfig prim;
+  prim.primitive = true;
+  MacroEnv p("simple_reference", Params("simple_reference"), prim, 0);
+  EXPECT_THROW(p.SetAction(0, std::vector<float>{5.0f, 0.0f}), std::invalid_argument);
+  EXPECT_THROW(p.SetAction(0, std::vector<float>{1.5f, 0.0f}), std::invalid_argument);
+  EXPECT_THROW(p.SetAction(0, std::vector<float>{1.0f, 10.0f}), std::invalid_argument);
+  EXPECT_NO_THROW(p.SetAction(0, std::vector<float>{4.0f, 9.0f}));
+}
+
+TEST(MacroEnvTest, WaypointsAreClippedAndMapped) {
+  MacroConfig c;
+  c.waypoint_scale = 0.5;
+  c.max_macro_steps = 1;
+  MacroEnv e("simple", Params("simple"), c, 0);
+  e.SetAction(0, std::vector<float>{7.0f, -3.0f});
+  common::TransitionBatch out;
+  e.Advance(out);
+  // first primitive move heads toward (+0.5, -0.5): +x on step 0 (x preferred)
+  EXPECT_EQ(e.env().last_actions().u[0].x, 5.0);
+  EXPECT_EQ(out[0].action, (std::vector<float>{7.0f, -3.0f})) << "raw action is recorded";
+}
+
+TEST(MacroEnvTest, CommValueMapsToSymbols) {
+  // speaker of simple_speaker_listener: comm-only, dim_c = 3
+  MacroConfig c;
+  c.comm_hold_steps = 1;
+  MacroEnv e("simple_speaker_listener", Params("simple_speaker_listener"), c, 0);
+  common::TransitionBatch out;
+  const std::vector<std::pair<float, int>> cases = {{-1.0f, 0}, {-0.4f, 0}, {0.0f, 1}, {0.5f, 2}, {1.0f, 2}, {9.0f, 2}};
+  for (const auto& [value, symbol] : cases) {
+    while (std::find(e.deciding().begin(), e.deciding().end(), 0) == e.deciding().end()) {
+      for (int i : e.deciding()) e.SetAction(i, std::vector<float>{0.0f, 0.0f});
+      out.Clear();
+      e.Advance(out);
+    }
+    for (int i : e.deciding()) {
+      if (i == 0) e.SetAction(0, std::vector<float>{value});
+      else e.SetAction(i, std::vector<float>{0.0f, 0.0f});
+    }
+    out.Clear();
+    e.Advance(out);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(e.env().last_actions().c[k], k == symbol ? 1.0 : 0.0) << "c=" << value;
+    }
+  }
+}
+
+TEST(MacroConfigTest, OverridesAreParsedAndBadValuesNamed) {
+  common::KeyValues kv = {{"controller", "greedy_discrete"}, {"gamma", "0.9"}, {"macro_sync", "sync"},
+                          {"lr", "0.1"}};
+  MacroConfig c;
+  ApplyMacroOverrides(kv, c);
+  EXPECT_EQ(c.controller, ControllerKind::kGreedyDiscrete);
+  EXPECT_EQ(c.gamma, 0.9);
+  EXPECT_TRUE(c.sync);
+  EXPECT_EQ(kv.size(), 1u) << "unknown keys are left for the caller";
+  common::KeyValues bad = {{"controller", "teleport"}};
+  try {
+    ApplyMacroOverrides(bad, c);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("axis_alternating"), std::string::npos);
+  }
+  common::KeyValues bad_gamma = {{"gamma", "1.5"}};
+  EXPECT_THROW(ApplyMacroOverrides(bad_gamma, c), std::invalid_argument);
+  common::KeyValues bad_steps = {{"max_macro_steps", "0"}};
+  EXPECT_THROW(ApplyMacroOverrides(bad_steps, c), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace macmappo::actor::macro
