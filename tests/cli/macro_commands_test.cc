@@ -48,8 +48,8 @@ TEST(RolloutCommandTest, DumpAccountingReconcilesFromOutside) {
     EXPECT_EQ(m["reward_undiscounted"].get<double>(), ru);
     EXPECT_EQ(m["reward"].get<double>(), r);
     EXPECT_EQ(m["gamma_pow"].get<double>(), g);
-    EXPECT_EQ(covered[{ep, agent}], start) << "macro-transitions tile the episode";
-    covered[{ep, agent}] += tau;
+    EXPECT_EQ((covered[{ep, agent}]), start) << "macro-transitions tile the episode";
+    covered[std::make_pair(ep, agent)] += tau;
     EXPECT_EQ(m["truncated"].get<bool>(), start + tau == 25);
   }
   EXPECT_EQ(covered.size(), 3u * 4u);
