@@ -22,6 +22,7 @@ find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Torch REQUIRED)
 
 enable_testing()
 find_package(GTest REQUIRED)
@@ -29,6 +30,7 @@ include(GoogleTest)
 
 add_subdirectory(common)
 add_subdirectory(actor)
+add_subdirectory(learner)
 add_subdirectory(bench)
 
 # the single CLI: git-style subcommands registered by each library

@@ -2,6 +2,15 @@
 macmappo_add_library(common
   check.cc
   kv.cc
+  policy_config.cc
   task_spec.cc
   transition.cc
 )
+
+# macmappo::common_nets — the LibTorch networks (actor inference in workers, training in the
+# learner). Only targets that need LibTorch link it.
+macmappo_add_library(common_nets
+  nets/networks.cc
+  nets/policy_bank.cc
+)
+target_link_libraries(macmappo_common_nets PUBLIC macmappo::common ${TORCH_LIBRARIES})

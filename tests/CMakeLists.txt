@@ -19,3 +19,16 @@ macmappo_add_test(actor_macro_test
     actor/macro/controller_test.cc
     actor/macro/macro_env_test.cc
   LIBS macmappo::actor_macro)
+
+macmappo_add_test(learner_core_test
+  SOURCES
+    learner/gae_test.cc
+  LIBS macmappo::learner_core)
+
+macmappo_add_test(learner_test
+  SOURCES
+    common/nets/networks_test.cc
+    learner/learner_test.cc
+    learner/learning_test.cc
+  LIBS macmappo::learner macmappo::actor_worker
+  LABELS torch)

@@ -1,0 +1,82 @@
+// LibTorch networks shared by actor (inference) and learner (training): the reference MAPPO MLP
+// (Yu et al. 2022, "The Surprising Effectiveness of PPO in Cooperative Multi-Agent Games",
+// on-policy repo: algorithms/utils/mlp.py, act.py, distributions.py), a Gaussian / Categorical /
+// product action head, and a centralized critic. The only LibTorch code outside learner/.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "common/policy_config.h"
+#include "common/task_spec.h"
+
+namespace macmappo::common {
+
+// Input LayerNorm, then `layers` x (Linear, activation, LayerNorm); orthogonal init with the
+// activation's gain and zero biases. x [B, in] -> [B, hidden].
+struct MlpTrunkImpl : torch::nn::Module {
+  MlpTrunkImpl(int in_dim, const MlpConfig& config);
+  torch::Tensor forward(torch::Tensor x);
+
+  torch::nn::LayerNorm feature_norm{nullptr};
+  torch::nn::ModuleList linears;
+  torch::nn::ModuleList norms;
+  bool relu = false;
+  bool use_feature_norm = true;
+};
+TORCH_MODULE(MlpTrunk);
+
+// Log-probabilities and entropies of given actions: both [B].
+struct ActionEval {
+  torch::Tensor log_prob;
+  torch::Tensor entropy;
+};
+
+// A policy for one role: trunk plus one head per ActionHead. Gaussian heads have a
+// state-independent learned log-std (init 0) and a mean layer with gain 0.01; Categorical heads
+// have a logits layer with gain 0.01. The joint distribution is the product of the heads.
+struct ActorImpl : torch::nn::Module {
+  // `in_dim` = obs_dim (+ num_agents when the agent-id one-hot is appended).
+  ActorImpl(int in_dim, const std::vector<ActionHead>& heads, const MlpConfig& config);
+
+  // obs [B, in_dim] -> (actions [B, action_dim], log_prob [B]). Gaussian samples are unclipped;
+  // categorical indices are stored as floats. `deterministic` takes means / argmax (log_prob is
+  // still that of the returned action). `gen` may be undefined (global generator).
+  std::pair<torch::Tensor, torch::Tensor> Act(const torch::Tensor& obs, bool deterministic,
+                                              c10::optional<at::Generator> gen);
+  // obs [B, in_dim], actions [B, action_dim] -> log_prob and entropy of the product distribution.
+  ActionEval Evaluate(const torch::Tensor& obs, const torch::Tensor& actions);
+
+  std::vector<ActionHead> heads;
+  int action_dim = 0;
+  MlpTrunk trunk{nullptr};
+  torch::nn::ModuleList outputs;               // one Linear per head
+  std::vector<torch::Tensor> log_stds;         // per head: [size] for Gaussian, undefined else
+};
+TORCH_MODULE(Actor);
+
+// Centralized critic: input [B, state_dim + num_agents] (global state + agent-id one-hot) ->
+// value [B] (normalized units when ValueNorm is on); value layer gain 1.
+struct CriticImpl : torch::nn::Module {
+  CriticImpl(int in_dim, const MlpConfig& config);
+  torch::Tensor forward(torch::Tensor x);
+
+  MlpTrunk trunk{nullptr};
+  torch::nn::Linear value{nullptr};
+};
+TORCH_MODULE(Critic);
+
+// Gaussian log-density of `x` under N(mean, exp(log_std)^2), summed over the last dim.
+torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean,
+                              const torch::Tensor& log_std);
+// Entropy of the diagonal Gaussian, summed over dims, broadcast to [B].
+torch::Tensor GaussianEntropy(const torch::Tensor& log_std, int64_t batch);
+
+// Every parameter of `module` flattened into one float vector (registration order).
+std::vector<float> FlattenParameters(torch::nn::Module& module);
+// Loads `flat` into `module`'s parameters; throws std::invalid_argument when sizes differ.
+void LoadFlatParameters(torch::nn::Module& module, const std::vector<float>& flat);
+
+}  // namespace macmappo::common

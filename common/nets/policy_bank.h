@@ -1,0 +1,71 @@
+// The set of actors of a task (one per role: agents of a role share parameters) with batched
+// inference for workers and a flat, versioned weights blob for broadcasting.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "common/nets/networks.h"
+#include "common/task_spec.h"
+
+namespace macmappo::common {
+
+// Actor weights at one policy version, as sent from learner to workers.
+struct WeightsBlob {
+  int64_t version = 0;                      // policy version, grows by one per update
+  std::vector<std::string> roles;           // role names, in PolicyBank order
+  std::vector<std::vector<float>> params;   // per role, FlattenParameters order
+
+  // Serializes to bytes ("MMW1" magic, little-endian).
+  std::string Serialize() const;
+  // Parses bytes; throws std::invalid_argument on a bad magic, truncation or absurd sizes.
+  static WeightsBlob Parse(std::string_view bytes);
+};
+
+// One actor per role of `task`. Not thread-safe; a worker owns one (inference runs on the
+// calling thread under NoGradGuard, CPU).
+class PolicyBank {
+ public:
+  PolicyBank(const TaskSpec& task, const PolicyConfig& config);
+
+  const TaskSpec& task() const { return task_; }
+  // Number of roles (distinct actors).
+  int num_roles() const { return static_cast<int>(roles_.size()); }
+  const std::string& role_name(int r) const { return roles_[r]; }
+  // Role index of `agent`.
+  int role_of(int agent) const { return role_of_[agent]; }
+  // The actor of role `r` (for training).
+  Actor& actor(int r) { return actors_[r]; }
+  // Input width of role `r`'s actor.
+  int input_dim(int r) const { return input_dims_[r]; }
+
+  // Fills `in` [B, input_dim] rows for `agents` from their observations `obs` (row-major
+  // [B, obs_dim]), appending the agent-id one-hot when configured.
+  torch::Tensor MakeInput(int role, std::span<const float> obs, std::span<const int> agents) const;
+
+  // Batched actions for B agents of role `role` with observations `obs` ([B, obs_dim]
+  // row-major): writes actions [B, action_dim] and log-probs [B]. Deterministic: mean / argmax.
+  void Act(int role, std::span<const float> obs, std::span<const int> agents, bool deterministic,
+           std::vector<float>& actions, std::vector<float>& log_probs);
+
+  // Seeds the sampling generator.
+  void Seed(uint64_t seed);
+
+  // Current weights with `version`.
+  WeightsBlob Export(int64_t version);
+  // Loads weights; throws std::invalid_argument when roles or sizes differ.
+  void Import(const WeightsBlob& blob);
+
+ private:
+  TaskSpec task_;
+  PolicyConfig config_;
+  std::vector<std::string> roles_;
+  std::vector<int> role_of_;
+  std::vector<int> input_dims_;
+  std::vector<Actor> actors_;
+  at::Generator gen_;
+};
+
+}  // namespace macmappo::common

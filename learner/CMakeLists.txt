@@ -1,0 +1,17 @@
+# macmappo::learner_core — returns, advantages and ValueNorm, no LibTorch (fast to build and test).
+macmappo_add_library(learner_core
+  config.cc
+  gae.cc
+  value_norm.cc
+)
+target_link_libraries(macmappo_learner_core PUBLIC macmappo::common)
+
+# macmappo::learner — the PPO update, checkpoints (LibTorch).
+macmappo_add_library(learner
+  checkpoint.cc
+  learner.cc
+  ppo_loss.cc
+)
+target_link_libraries(macmappo_learner
+  PUBLIC macmappo::learner_core macmappo::common_nets
+  PRIVATE nlohmann_json::nlohmann_json)

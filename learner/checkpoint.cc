@@ -1,0 +1,275 @@
+#include "learner/checkpoint.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "learner/learner_impl.h"
+
+namespace macmappo::learner {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::map<const Learner*, common::KeyValues>& RunConfigs() {
+  static std::map<const Learner*, common::KeyValues> m;
+  return m;
+}
+
+uint64_t Fnv1a(const std::string& bytes) {
+  uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + p.string());
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void WriteFile(const fs::path& p, const std::string& bytes) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.flush();
+  if (!out) throw std::runtime_error("cannot write " + p.string());
+}
+
+json TaskToJson(const common::TaskSpec& t) {
+  json j;
+  j["scenario"] = t.scenario;
+  j["mode"] = t.mode;
+  j["state_dim"] = t.state_dim;
+  for (const common::AgentTaskSpec& a : t.agents) {
+    json ja{{"name", a.name}, {"team", a.team}, {"role", a.role}, {"obs_dim", a.obs_dim},
+            {"obs_offset", a.obs_offset}};
+    for (const common::ActionHead& h : a.heads) {
+      ja["heads"].push_back({{"kind", h.kind == common::HeadKind::kGaussian ? "gaussian" : "categorical"},
+                             {"size", h.size}, {"meaning", h.meaning}});
+    }
+    j["agents"].push_back(ja);
+  }
+  return j;
+}
+
+common::TaskSpec TaskFromJson(const json& j) {
+  common::TaskSpec t;
+  t.scenario = j.at("scenario");
+  t.mode = j.at("mode");
+  t.state_dim = j.at("state_dim");
+  for (const json& ja : j.at("agents")) {
+    common::AgentTaskSpec a;
+    a.name = ja.at("name");
+    a.team = ja.at("team");
+    a.role = ja.at("role");
+    a.obs_dim = ja.at("obs_dim");
+    a.obs_offset = ja.at("obs_offset");
+    for (const json& h : ja.at("heads")) {
+      a.heads.push_back(common::ActionHead{
+          h.at("kind") == "gaussian" ? common::HeadKind::kGaussian : common::HeadKind::kCategorical,
+          h.at("size").get<int>(), h.at("meaning").get<std::string>()});
+    }
+    t.agents.push_back(std::move(a));
+  }
+  return t;
+}
+
+json ReadStateJson(const std::string& dir) {
+  if (const std::string why = VerifyCheckpoint(dir); !why.empty()) {
+    throw std::runtime_error("checkpoint " + dir + " is not usable: " + why);
+  }
+  return json::parse(ReadFile(fs::path(dir) / "state.json"));
+}
+
+}  // namespace
+
+void SetCheckpointRunConfig(Learner& learner, const common::KeyValues& run_config) {
+  RunConfigs()[&learner] = run_config;
+}
+
+void Learner::SaveTo(const std::string& dir) {
+  const fs::path d(dir);
+  if (fs::exists(d)) throw std::runtime_error("checkpoint directory exists: " + dir);
+  fs::create_directories(d);
+
+  // networks, optimizers and the LibTorch RNG in one archive
+  torch::serialize::OutputArchive ar;
+  for (int r = 0; r < policy_->num_roles(); ++r) {
+    torch::serialize::OutputArchive a, o;
+    policy_->actor(r)->save(a);
+    impl_->actor_opts[r]->save(o);
+    ar.write("actor" + std::to_string(r), a);
+    ar.write("actor_opt" + std::to_string(r), o);
+  }
+  for (size_t c = 0; c < impl_->critics.size(); ++c) {
+    torch::serialize::OutputArchive a, o;
+    impl_->critics[c]->save(a);
+    impl_->critic_opts[c]->save(o);
+    ar.write("critic" + std::to_string(c), a);
+    ar.write("critic_opt" + std::to_string(c), o);
+  }
+  ar.write("shuffle_rng", impl_->shuffle_gen.get_state());
+  ar.save_to((d / "model.pt").string());
+
+  // counters, statistics, config, task
+  json s;
+  s["format"] = 1;
+  s["counters"] = {{"env_steps", counters_.env_steps},   {"transitions", counters_.transitions},
+                   {"updates", counters_.updates},       {"episodes", counters_.episodes},
+                   {"version", counters_.version},       {"dropped_stale", counters_.dropped_stale}};
+  for (const ValueNorm& vn : value_norms_) {
+    s["value_norms"].push_back({{"running_mean", vn.running_mean},
+                                {"running_mean_sq", vn.running_mean_sq},
+                                {"debiasing_term", vn.debiasing_term},
+                                {"beta", vn.beta}});
+  }
+  s["learner_config"] = LearnerConfigToKeyValues(config_);
+  s["run_config"] = RunConfigs()[this];
+  s["task"] = TaskToJson(task_);
+  WriteFile(d / "state.json", s.dump(1));
+
+  // the manifest last: its presence marks a complete checkpoint
+  json m;
+  for (const char* f : {"model.pt", "state.json"}) {
+    const std::string bytes = ReadFile(d / f);
+    m["files"][f] = {{"size", bytes.size()}, {"fnv1a64", Fnv1a(bytes)}};
+  }
+  WriteFile(d / "manifest.json", m.dump(1));
+}
+
+void Learner::LoadFrom(const std::string& dir) {
+  const json s = ReadStateJson(dir);
+  const common::TaskSpec task = TaskFromJson(s.at("task"));
+  if (const std::string diff = common::DiffTaskSpecs(task, task_); !diff.empty()) {
+    throw std::runtime_error("checkpoint " + dir + " is for another task: " + diff);
+  }
+  torch::serialize::InputArchive ar;
+  ar.load_from((fs::path(dir) / "model.pt").string());
+  for (int r = 0; r < policy_->num_roles(); ++r) {
+    torch::serialize::InputArchive a, o;
+    ar.read("actor" + std::to_string(r), a);
+    ar.read("actor_opt" + std::to_string(r), o);
+    policy_->actor(r)->load(a);
+    impl_->actor_opts[r]->load(o);
+  }
+  for (size_t c = 0; c < impl_->critics.size(); ++c) {
+    torch::serialize::InputArchive a, o;
+    ar.read("critic" + std::to_string(c), a);
+    ar.read("critic_opt" + std::to_string(c), o);
+    impl_->critics[c]->load(a);
+    impl_->critic_opts[c]->load(o);
+  }
+  torch::Tensor rng_state;
+  ar.read("shuffle_rng", rng_state);
+  impl_->shuffle_gen.set_state(rng_state);
+
+  const json& c = s.at("counters");
+  counters_.env_steps = c.at("env_steps");
+  counters_.transitions = c.at("transitions");
+  counters_.updates = c.at("updates");
+  counters_.episodes = c.at("episodes");
+  counters_.version = c.at("version");
+  counters_.dropped_stale = c.at("dropped_stale");
+  const json& vns = s.at("value_norms");
+  if (vns.size() != value_norms_.size()) throw std::runtime_error("checkpoint critic count differs");
+  for (size_t k = 0; k < vns.size(); ++k) {
+    value_norms_[k].running_mean = vns[k].at("running_mean");
+    value_norms_[k].running_mean_sq = vns[k].at("running_mean_sq");
+    value_norms_[k].debiasing_term = vns[k].at("debiasing_term");
+    value_norms_[k].beta = vns[k].at("beta");
+  }
+  RunConfigs()[this] = s.at("run_config").get<common::KeyValues>();
+  pending_.clear();
+  pending_transitions_ = 0;
+  pending_env_steps_ = 0;
+}
+
+std::string VerifyCheckpoint(const std::string& dir) {
+  const fs::path d(dir);
+  if (!fs::is_directory(d)) return "not a directory";
+  if (!fs::exists(d / "manifest.json")) return "no manifest.json (torn or incomplete write)";
+  try {
+    const json m = json::parse(ReadFile(d / "manifest.json"));
+    for (const char* f : {"model.pt", "state.json"}) {
+      if (!fs::exists(d / f)) return std::string("missing ") + f;
+      const std::string bytes = ReadFile(d / f);
+      const json& e = m.at("files").at(f);
+      if (e.at("size").get<size_t>() != bytes.size()) return std::string(f) + " has the wrong size";
+      if (e.at("fnv1a64").get<uint64_t>() != Fnv1a(bytes)) return std::string(f) + " hash mismatch";
+    }
+  } catch (const std::exception& e) {
+    return std::string("bad manifest: ") + e.what();
+  }
+  return "";
+}
+
+std::string WriteCheckpoint(Learner& learner, const std::string& checkpoints_dir, int keep) {
+  const fs::path root(checkpoints_dir);
+  fs::create_directories(root);
+  char name[32];
+  std::snprintf(name, sizeof(name), "ckpt_%08lld", static_cast<long long>(learner.counters().updates));
+  const fs::path final_dir = root / name;
+  const fs::path tmp = root / (std::string(name) + ".tmp");
+  fs::remove_all(tmp);
+  learner.SaveTo(tmp.string());
+  if (fs::exists(final_dir)) fs::remove_all(final_dir);
+  fs::rename(tmp, final_dir);  // atomic on one filesystem
+
+  // keep the newest `keep`
+  std::vector<fs::path> all;
+  for (const auto& e : fs::directory_iterator(root)) {
+    const std::string n = e.path().filename().string();
+    if (e.is_directory() && n.rfind("ckpt_", 0) == 0 && n.find(".tmp") == std::string::npos) all.push_back(e.path());
+  }
+  std::sort(all.begin(), all.end());
+  for (size_t i = 0; i + static_cast<size_t>(keep) < all.size(); ++i) fs::remove_all(all[i]);
+  return final_dir.string();
+}
+
+std::string ResolveCheckpoint(const std::string& path) {
+  const fs::path p(path);
+  if (!fs::exists(p)) throw std::runtime_error("--checkpoint " + path + ": does not exist");
+  if (fs::exists(p / "manifest.json") || fs::exists(p / "model.pt")) {
+    if (const std::string why = VerifyCheckpoint(path); !why.empty()) {
+      throw std::runtime_error("--checkpoint " + path + ": " + why);
+    }
+    return path;
+  }
+  const fs::path dir = fs::exists(p / "checkpoints") ? p / "checkpoints" : p;
+  std::vector<fs::path> all;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    if (e.is_directory() && n.rfind("ckpt_", 0) == 0 && n.find(".tmp") == std::string::npos) all.push_back(e.path());
+  }
+  std::sort(all.rbegin(), all.rend());
+  for (const fs::path& c : all) {
+    if (VerifyCheckpoint(c.string()).empty()) return c.string();
+  }
+  throw std::runtime_error("--checkpoint " + path + ": no complete checkpoint found in " + dir.string());
+}
+
+std::pair<common::TaskSpec, LearnerConfig> ReadCheckpointSetup(const std::string& dir) {
+  const json s = ReadStateJson(dir);
+  LearnerConfig cfg;
+  common::KeyValues kv = s.at("learner_config").get<common::KeyValues>();
+  ApplyLearnerOverrides(kv, cfg);
+  return {TaskFromJson(s.at("task")), cfg};
+}
+
+common::KeyValues ReadCheckpointRunConfig(const std::string& dir) {
+  return ReadStateJson(dir).at("run_config").get<common::KeyValues>();
+}
+
+}  // namespace macmappo::learner

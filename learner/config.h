@@ -1,0 +1,66 @@
+// Learner configuration: PPO hyperparameters, network settings, batching and checkpoints.
+// Defaults follow the reference MAPPO MPE scripts (train_mpe_spread.sh).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/kv.h"
+#include "common/policy_config.h"
+
+namespace macmappo::learner {
+
+struct PpoConfig {
+  double lr = 7e-4;               // actor Adam learning rate, > 0
+  double critic_lr = 7e-4;        // critic Adam learning rate, > 0
+  double adam_eps = 1e-5;         // Adam epsilon, > 0
+  int ppo_epochs = 10;            // passes over each batch, >= 1
+  int num_minibatches = 1;        // minibatches per pass, >= 1
+  double clip = 0.2;              // PPO ratio clip, in (0, 1)
+  double entropy_coef = 0.01;     // entropy bonus weight, >= 0
+  double value_loss_coef = 1.0;   // value loss weight, > 0
+  bool use_huber = true;          // Huber value loss (else squared error)
+  double huber_delta = 10.0;      // Huber threshold, > 0
+  bool clip_value_loss = true;    // clipped value loss
+  double max_grad_norm = 10.0;    // per-network gradient norm clip, > 0
+  double gae_lambda = 0.95;       // GAE lambda, in [0, 1]
+  bool use_valuenorm = true;      // ValueNorm on critic targets
+  double valuenorm_beta = 0.99999;
+  bool advantage_norm = true;     // normalize advantages per actor over the batch
+  bool bootstrap_on_truncation = true;  // bootstrap from V(next state) at the time limit
+  bool critic_per_agent = true;   // one centralized critic per agent (else one shared)
+
+  // Throws std::invalid_argument naming the bad field.
+  void Validate() const;
+};
+
+struct LearnerConfig {
+  PpoConfig ppo;
+  common::PolicyConfig policy;
+  int batch_size = 4000;            // update batch size in `batch_unit`s, >= 1
+  std::string batch_unit = "env_steps";  // "env_steps" or "transitions"
+  int max_policy_lag = 4;           // drop transitions older than this many versions, >= 0
+  uint64_t seed = 1;                // network init and minibatch shuffling
+  int keep_checkpoints = 3;         // newest checkpoints kept, >= 1
+  int checkpoint_every = 50;        // updates between checkpoints, >= 1
+  int torch_threads = 1;            // LibTorch intra-op threads, >= 1
+
+  void Validate() const;
+};
+
+// Applies the learner keys of `kv` (lr, critic_lr, adam_eps, ppo_epochs, num_minibatches, clip,
+// entropy_coef, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
+// gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
+// critic_per_agent, hidden, layers, activation, feature_norm, actor_agent_id, batch_size,
+// batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads) and removes
+// them from `kv`; validates. Throws std::invalid_argument naming the key.
+void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& config);
+
+// The keys ApplyLearnerOverrides understands.
+const std::vector<std::string>& LearnerKeys();
+
+// The resolved config as `key=value` pairs (for saving with a run).
+common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& config);
+
+}  // namespace macmappo::learner

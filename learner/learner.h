@@ -1,0 +1,95 @@
+// The Macro-Action MAPPO learner: takes whole episodes of macro-transitions, forms update
+// batches, computes per-agent gamma^tau GAE with ValueNorm, runs the PPO update over one actor
+// per role and one centralized critic per agent, and exports versioned actor weights.
+// Single-threaded: the caller owns the thread (one update thread in the runtime).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "common/nets/policy_bank.h"
+#include "common/task_spec.h"
+#include "common/transition.h"
+#include "learner/config.h"
+#include "learner/value_norm.h"
+
+namespace macmappo::learner {
+
+// Diagnostics of one update.
+struct UpdateStats {
+  int64_t update = 0;            // updates done, this one included
+  int64_t version = 0;           // policy version after the update
+  double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+  double explained_variance = 0;
+  double actor_grad_norm = 0, critic_grad_norm = 0;  // last minibatch, mean over networks
+  double lr = 0, critic_lr = 0;
+  int64_t batch_transitions = 0;
+  int64_t batch_env_steps = 0;
+  int64_t batch_episodes = 0;
+  double policy_lag_min = 0, policy_lag_mean = 0, policy_lag_max = 0;
+  double assembly_s = 0, forward_s = 0, backward_s = 0, optimizer_s = 0;  // time shares [s]
+};
+
+// Counters kept across checkpoints.
+struct LearnerCounters {
+  int64_t env_steps = 0;     // primitive env steps in accepted episodes
+  int64_t transitions = 0;   // macro-transitions used in updates
+  int64_t updates = 0;
+  int64_t episodes = 0;      // accepted episodes
+  int64_t version = 0;       // policy version, +1 per update
+  int64_t dropped_stale = 0; // transitions dropped for policy lag > max_policy_lag
+};
+
+class Learner {
+ public:
+  // Builds actors (one per role), critics and optimizers for `task`; throws
+  // std::invalid_argument on a bad config.
+  Learner(const common::TaskSpec& task, const LearnerConfig& config);
+  ~Learner();
+
+  const common::TaskSpec& task() const { return task_; }
+  const LearnerConfig& config() const { return config_; }
+  const LearnerCounters& counters() const { return counters_; }
+
+  // Adds one finished episode of one env: every agent's macro-transitions (any order) and the
+  // primitive steps it took. An episode with a transition older than max_policy_lag versions is
+  // dropped whole (GAE needs whole trajectories) and counted. Returns the transitions accepted.
+  // Throws std::invalid_argument when a transition does not fit the task.
+  int AddEpisode(std::span<const common::MacroTransition> transitions, int env_steps);
+  // True once the pending episodes reach batch_size (in batch_unit).
+  bool ReadyToUpdate() const;
+  // Runs PPO on the pending episodes and bumps the version. Requires pending data.
+  UpdateStats Update();
+  // Pending (not yet used) transitions and env steps.
+  int64_t pending_transitions() const { return pending_transitions_; }
+  int64_t pending_env_steps() const { return pending_env_steps_; }
+
+  // Actor weights at the current version.
+  common::WeightsBlob ExportWeights();
+  // The actors (role order) for in-process inference or evaluation.
+  common::PolicyBank& policy() { return *policy_; }
+
+  // Writes a checkpoint into the new directory `dir` (must not exist): actors, critics,
+  // optimizers, ValueNorms, counters, config, task and the shuffling RNG (checkpoint.cc).
+  void SaveTo(const std::string& dir);
+  // Restores everything SaveTo wrote; throws std::runtime_error when the checkpoint is torn,
+  // fails verification or belongs to another task.
+  void LoadFrom(const std::string& dir);
+
+ private:
+  struct Impl;
+  common::TaskSpec task_;
+  LearnerConfig config_;
+  LearnerCounters counters_;
+  std::unique_ptr<common::PolicyBank> policy_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<ValueNorm> value_norms_;  // one per critic
+  std::vector<std::vector<common::MacroTransition>> pending_;  // whole episodes
+  int64_t pending_transitions_ = 0;
+  int64_t pending_env_steps_ = 0;
+};
+
+}  // namespace macmappo::learner

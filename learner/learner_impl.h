@@ -1,0 +1,22 @@
+// Learner internals shared by learner.cc and checkpoint.cc (not a public header).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include "common/nets/networks.h"
+#include "learner/learner.h"
+
+namespace macmappo::learner {
+
+struct Learner::Impl {
+  std::vector<common::Critic> critics;                            // one per critic
+  std::vector<std::unique_ptr<torch::optim::Adam>> critic_opts;   // one per critic
+  std::vector<std::unique_ptr<torch::optim::Adam>> actor_opts;    // one per role
+  at::Generator shuffle_gen;                                      // minibatch permutations
+};
+
+}  // namespace macmappo::learner

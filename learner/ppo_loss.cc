@@ -1,0 +1,35 @@
+#include "learner/ppo_loss.h"
+
+namespace macmappo::learner {
+
+PolicyLossTerms PolicyLoss(const torch::Tensor& new_log_prob, const torch::Tensor& old_log_prob,
+                           const torch::Tensor& advantages, double clip) {
+  const torch::Tensor ratio = torch::exp(new_log_prob - old_log_prob);
+  const torch::Tensor surr1 = ratio * advantages;
+  const torch::Tensor surr2 = torch::clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages;
+  PolicyLossTerms t;
+  t.loss = -torch::min(surr1, surr2).mean();
+  t.approx_kl = (old_log_prob - new_log_prob).mean().detach();
+  t.clip_fraction = ((ratio - 1.0).abs() > clip).to(torch::kFloat32).mean().detach();
+  return t;
+}
+
+torch::Tensor Huber(const torch::Tensor& error, double delta) {
+  const torch::Tensor a = error.abs();
+  return torch::where(a <= delta, 0.5 * error * error, delta * (a - 0.5 * delta));
+}
+
+torch::Tensor ValueLoss(const torch::Tensor& values, const torch::Tensor& old_values,
+                        const torch::Tensor& targets, double clip, bool clip_value,
+                        bool use_huber, double huber_delta) {
+  const auto loss_of = [&](const torch::Tensor& e) {
+    return use_huber ? Huber(e, huber_delta) : 0.5 * e * e;
+  };
+  const torch::Tensor original = loss_of(targets - values);
+  if (!clip_value) return original.mean();
+  const torch::Tensor clipped_v = old_values + torch::clamp(values - old_values, -clip, clip);
+  const torch::Tensor clipped = loss_of(targets - clipped_v);
+  return torch::max(original, clipped).mean();
+}
+
+}  // namespace macmappo::learner

@@ -1,0 +1,28 @@
+// PPO loss pieces as free functions on tensors (Schulman et al. 2017, eq. 7; value clipping and
+// Huber loss as in the reference MAPPO, algorithms/r_mappo/r_mappo.py).
+#pragma once
+
+#include <torch/torch.h>
+
+namespace macmappo::learner {
+
+// Clipped surrogate policy loss and its diagnostics. Inputs are [B].
+struct PolicyLossTerms {
+  torch::Tensor loss;           // -mean(min(ratio A, clip(ratio, 1 - eps, 1 + eps) A))
+  torch::Tensor approx_kl;      // mean(old_log_prob - new_log_prob)
+  torch::Tensor clip_fraction;  // fraction of |ratio - 1| > eps
+};
+
+PolicyLossTerms PolicyLoss(const torch::Tensor& new_log_prob, const torch::Tensor& old_log_prob,
+                           const torch::Tensor& advantages, double clip);
+
+// Huber loss elementwise: 0.5 e^2 for |e| <= delta, delta (|e| - 0.5 delta) beyond.
+torch::Tensor Huber(const torch::Tensor& error, double delta);
+
+// Value loss over [B]: with clipping, max(L(target - v), L(target - (old + clip(v - old, -eps,
+// eps)))), L = Huber(delta) or 0.5 e^2; the mean over the batch.
+torch::Tensor ValueLoss(const torch::Tensor& values, const torch::Tensor& old_values,
+                        const torch::Tensor& targets, double clip, bool clip_value,
+                        bool use_huber, double huber_delta);
+
+}  // namespace macmappo::learner
