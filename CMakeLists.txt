@@ -28,14 +28,21 @@ enable_testing()
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(actor)
 add_subdirectory(learner)
 add_subdirectory(bench)
 
 # the single CLI: git-style subcommands registered by each library
+# the composition root: the one place that sees actor and learner settings together
+macmappo_add_library(run run_commands.cc run_config.cc)
+target_link_libraries(macmappo_run
+  PUBLIC macmappo::actor_worker macmappo::actor_overrides macmappo::learner CLI11::CLI11
+  PRIVATE spdlog::spdlog)
+
 add_executable(macmappo macmappo_main.cc)
 macmappo_target_defaults(macmappo)
-target_link_libraries(macmappo PRIVATE macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(macmappo PRIVATE macmappo::run macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)
 
 add_subdirectory(tests)

@@ -10,6 +10,7 @@
 
 #include "actor/cli/commands.h"
 #include "bench/commands.h"
+#include "run_commands.h"
 
 int main(int argc, char** argv) {
   // logs go to stderr; stdout is only for each command's output
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   int exit_code = 0;
   macmappo::actor::RegisterActorCommands(app, exit_code);
+  macmappo::RegisterRunCommands(app, exit_code);
   macmappo::bench::RegisterBenchCommands(app, exit_code);
 
   try {

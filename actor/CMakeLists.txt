@@ -1,4 +1,4 @@
 add_subdirectory(env)
 add_subdirectory(macro)
-add_subdirectory(worker)
 add_subdirectory(cli)
+add_subdirectory(worker)

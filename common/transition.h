@@ -63,6 +63,29 @@ struct MacroTransition {
 
 namespace macmappo::common {
 
+// Totals of one finished episode of one env.
+struct EpisodeSummary {
+  int32_t env_id = 0;
+  int64_t episode_id = 0;
+  int length = 0;                     // primitive steps
+  bool terminated = false;
+  bool truncated = false;
+  bool evaluation = false;            // deterministic evaluation episode
+  std::vector<double> returns;        // per agent: sum of the macro layer's rewards
+  std::vector<double> env_returns;    // per agent: sum of the plain env's rewards
+  std::vector<double> costs;          // per agent: sum of costs
+  std::vector<int> macro_actions;     // per agent: macro-transitions emitted
+  double team_return = 0.0;           // sum of the global reward (spread, reference), else the
+                                      // mean over agents of env_returns
+  int64_t collisions = 0;             // (step, agent pair) contacts
+};
+
+// One whole episode: its macro-transitions (every agent, emission order) and totals.
+struct EpisodeRecord {
+  std::vector<MacroTransition> transitions;  // empty for evaluation episodes on the wire
+  EpisodeSummary stats;
+};
+
 // A reusable batch of transitions: Clear() keeps every element's buffers, so refilling it in a
 // steady state allocates nothing. Single-threaded.
 class TransitionBatch {

@@ -11,7 +11,8 @@ macmappo_add_library(learner
   checkpoint.cc
   learner.cc
   ppo_loss.cc
+  server.cc
 )
 target_link_libraries(macmappo_learner
   PUBLIC macmappo::learner_core macmappo::common_nets
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -1,5 +1,7 @@
 #include "learner/config.h"
 
+#include "common/policy_overrides.h"
+
 #include <cstdio>
 #include <stdexcept>
 
@@ -82,11 +84,6 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "advantage_norm") p.advantage_norm = ParseBool(k, v);
     else if (k == "bootstrap_on_truncation") p.bootstrap_on_truncation = ParseBool(k, v);
     else if (k == "critic_per_agent") p.critic_per_agent = ParseBool(k, v);
-    else if (k == "hidden") c.policy.mlp.hidden = static_cast<int>(ParseInt(k, v, 1, 65536));
-    else if (k == "layers") c.policy.mlp.layers = static_cast<int>(ParseInt(k, v, 1, 64));
-    else if (k == "activation") c.policy.mlp.activation = ParseChoice(k, v, {"tanh", "relu"});
-    else if (k == "feature_norm") c.policy.mlp.feature_norm = ParseBool(k, v);
-    else if (k == "actor_agent_id") c.policy.actor_agent_id = ParseBool(k, v);
     else if (k == "batch_size") c.batch_size = static_cast<int>(ParseInt(k, v, 1, 100000000));
     else if (k == "batch_unit") c.batch_unit = ParseChoice(k, v, {"env_steps", "transitions"});
     else if (k == "max_policy_lag") c.max_policy_lag = static_cast<int>(ParseInt(k, v, 0, 1000000));
@@ -97,6 +94,7 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else used = false;
     it = used ? kv.erase(it) : std::next(it);
   }
+  common::ApplyPolicyOverrides(kv, c.policy);
   c.Validate();
 }
 

@@ -32,21 +32,8 @@
 
 namespace macmappo::actor::macro {
 
-// Totals of one finished episode.
-struct EpisodeStats {
-  int32_t env_id = 0;
-  int64_t episode_id = 0;
-  int length = 0;                     // primitive steps
-  bool terminated = false;
-  bool truncated = false;
-  std::vector<double> returns;        // per agent: sum of the macro layer's rewards
-  std::vector<double> env_returns;    // per agent: sum of the plain env's rewards
-  std::vector<double> costs;          // per agent: sum of costs
-  std::vector<int> macro_actions;     // per agent: macro-transitions emitted
-  double team_return = 0.0;           // sum of the global reward (spread, reference), else the
-                                      // mean over agents of env_returns
-  int64_t collisions = 0;             // (step, agent pair) contacts
-};
+// Totals of one finished episode (the wire and the learner share the struct).
+using EpisodeStats = common::EpisodeSummary;
 
 // One primitive step, for dumps (`macmappo rollout --dump`).
 struct StepRecord {

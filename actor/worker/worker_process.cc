@@ -1,0 +1,215 @@
+#include "actor/worker/worker_process.h"
+
+#include <spdlog/spdlog.h>
+
+#include <deque>
+#include <thread>
+
+#include "actor/cli/overrides.h"
+#include "actor/worker/rollout_worker.h"
+#include "common/codec.h"
+#include "common/policy_overrides.h"
+
+namespace macmappo::actor {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+// Sends `request` until a reply comes or the deadline passes, backing off between tries.
+std::optional<common::ReplyDecoded> AskLearner(common::WorkerTransport& t, const std::string& request,
+                                               Clock::time_point deadline, const std::atomic<bool>* stop) {
+  int backoff_ms = 100;
+  while (Clock::now() < deadline && !(stop && stop->load())) {
+    if (auto bytes = t.Request(request, milliseconds(1000))) {
+      common::ReplyDecoded reply;
+      if (const std::string e = common::DecodeReply(*bytes, reply); !e.empty()) {
+        spdlog::error("worker: bad reply from the learner: {}", e);
+        return std::nullopt;
+      }
+      return reply;
+    }
+    std::this_thread::sleep_for(milliseconds(backoff_ms));  // back-off before retrying, not sync
+    backoff_ms = std::min(backoff_ms * 2, 2000);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* stop) {
+  common::WorkerTransport transport(cfg.connect, cfg.transport);
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(cfg.connect_deadline_s));
+
+  // 1. the run's settings
+  common::ConfigRequestMessage creq;
+  creq.requested_worker_id = cfg.worker_id;
+  const auto creply = AskLearner(transport, common::EncodeConfigRequest(creq), deadline, stop);
+  if (!creply || !creply->config) {
+    spdlog::error("worker: no learner answered at {} within {:.0f} s; giving up", cfg.connect,
+                  cfg.connect_deadline_s);
+    return 1;
+  }
+  if (!creply->config->accepted) {
+    spdlog::error("worker: the learner refused: {}", creply->config->reason);
+    return 1;
+  }
+  const common::ConfigReplyMessage& run = *creply->config;
+  common::KeyValues kv = run.run_config;
+  const std::string scenario = kv.count("scenario") ? kv["scenario"] : "";
+  kv.erase("scenario");
+  common::PolicyConfig policy;
+  common::ApplyPolicyOverrides(kv, policy);
+  const EnvAndMacroConfig env_cfg = ParseEnvAndMacro(scenario, kv);
+  WorkerConfig wc;
+  wc.worker_id = run.worker_id;
+  wc.num_envs = run.num_envs;
+  wc.base_seed = run.base_seed;
+  RolloutWorker worker(scenario, env_cfg.params, env_cfg.macro, wc, policy);
+  spdlog::info("worker {}: {} with {} envs, seeds {}..{}", wc.worker_id, scenario, wc.num_envs,
+               wc.base_seed + static_cast<uint64_t>(wc.worker_id) * wc.num_envs,
+               wc.base_seed + static_cast<uint64_t>(wc.worker_id + 1) * wc.num_envs - 1);
+
+  // 2. hello with the spec; the reply carries the current weights
+  common::HelloMessage hello;
+  hello.worker_id = wc.worker_id;
+  hello.scenario = scenario;
+  hello.params = env::ScenarioParamsToKeyValues(scenario, env_cfg.params);
+  hello.spec = worker.task();
+  const auto hreply = AskLearner(transport, common::EncodeHello(hello), deadline, stop);
+  if (!hreply || !hreply->hello || !hreply->hello->accepted) {
+    spdlog::error("worker {}: hello refused: {}", wc.worker_id,
+                  hreply && hreply->hello ? hreply->hello->reason : "no answer");
+    return 1;
+  }
+  worker.LoadWeights(common::WeightsBlob::Parse(hreply->hello->weights.actor_blob));
+  int64_t versions_received = 1;
+  uint32_t eval_round = hreply->hello->weights.eval_round;
+  uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
+
+  // 3. step, push, apply weights
+  std::deque<common::EpisodeRecord> pending;
+  int64_t pending_transitions = 0, sent_total = 0, batch_seq = 0, dropped_buffer = 0;
+  Clock::time_point first_pending{}, last_heartbeat = Clock::now();
+  std::vector<FinishedEpisode> finished;
+  bool stopping = false;
+  int64_t steps_at_version = 0;   // finished_steps when the current version arrived
+  int64_t finished_steps = 0;     // env steps of finished training episodes
+  Clock::time_point paused_since{};
+  std::optional<std::string> pushed_back;  // a broadcast received while pausing
+  std::string stop_reason = "local stop";
+  const auto flush = [&](bool force) {
+    if (pending.empty()) return;
+    const bool due = force || pending_transitions >= cfg.flush_transitions ||
+                     Clock::now() - first_pending >= milliseconds(cfg.flush_ms);
+    if (!due) return;
+    common::RolloutMessage m;
+    m.worker_id = wc.worker_id;
+    m.batch_seq = batch_seq;
+    int64_t n = 0;
+    for (const auto& e : pending) n += static_cast<int64_t>(e.transitions.size());
+    m.sent_transitions_total = sent_total + n;
+    m.episodes.assign(pending.begin(), pending.end());
+    if (transport.Send(common::EncodeRollout(m))) {
+      sent_total += n;
+      ++batch_seq;
+      pending.clear();
+      pending_transitions = 0;
+    }
+  };
+  while (!stopping && !(stop && stop->load())) {
+    // newest weights and control messages, between steps only
+    while (true) {
+      std::optional<std::string> b;
+      if (pushed_back) {
+        b = std::move(pushed_back);
+        pushed_back.reset();
+      } else {
+        b = transport.PollBroadcast(milliseconds(0));
+      }
+      if (!b) break;
+      common::BroadcastDecoded msg;
+      if (!common::DecodeBroadcast(*b, msg).empty()) continue;
+      if (msg.stop_reason) {
+        stopping = true;
+        stop_reason = *msg.stop_reason;
+        break;
+      }
+      if (msg.weights && msg.weights->version > worker.policy_version()) {
+        worker.LoadWeights(common::WeightsBlob::Parse(msg.weights->actor_blob));
+        steps_at_version = finished_steps;
+        ++versions_received;
+        if (msg.weights->eval_round > eval_round) {
+          eval_round = msg.weights->eval_round;
+          eval_episodes = msg.weights->eval_episodes;
+          // deterministic evaluation round, seeds disjoint from training seeds
+          std::vector<FinishedEpisode> evals;
+          worker.Evaluate(static_cast<int>(eval_episodes),
+                          1000000000ULL + eval_round * 10007ULL + static_cast<uint64_t>(wc.worker_id) * 101ULL, evals);
+          for (auto& e : evals) {
+            common::EpisodeRecord r;
+            r.stats = e.stats;
+            r.stats.evaluation = true;
+            pending.push_back(std::move(r));
+          }
+          if (first_pending == Clock::time_point{}) first_pending = Clock::now();
+        }
+      }
+    }
+    if (stopping) break;
+
+    // on-policy pacing: after env_steps_per_version steps of finished episodes on one version,
+    // wait for the next
+    if (run.env_steps_per_version > 0 &&
+        finished_steps - steps_at_version >= run.env_steps_per_version &&
+        (paused_since == Clock::time_point{} || Clock::now() - paused_since < std::chrono::seconds(5))) {
+      // (a pause longer than 5 s means the learner waits for data that other, missing workers
+      // would have sent: go on with one more share rather than deadlock)
+      if (paused_since == Clock::time_point{}) paused_since = Clock::now();
+      flush(true);
+      if (auto b = transport.PollBroadcast(milliseconds(100))) pushed_back = std::move(*b);
+      if (Clock::now() - last_heartbeat >= std::chrono::duration<double>(cfg.heartbeat_s)) {
+        transport.Send(common::EncodeHeartbeat({wc.worker_id, worker.policy_version(), sent_total, worker.env_steps()}));
+        last_heartbeat = Clock::now();
+      }
+      continue;
+    }
+
+    if (paused_since != Clock::time_point{} && Clock::now() - paused_since >= std::chrono::seconds(5)) {
+      steps_at_version = finished_steps;
+    }
+    paused_since = Clock::time_point{};
+
+    // one decision round over every env
+    finished.clear();
+    worker.Step(finished);
+    for (FinishedEpisode& f : finished) {
+      if (pending.empty()) first_pending = Clock::now();
+      common::EpisodeRecord r;
+      r.stats = f.stats;
+      r.transitions = std::move(f.transitions);
+      finished_steps += f.stats.length;
+      pending_transitions += static_cast<int64_t>(r.transitions.size());
+      pending.push_back(std::move(r));
+    }
+    // bounded buffer: drop the oldest episodes and count them
+    while (pending_transitions > cfg.max_pending_transitions && !pending.empty()) {
+      pending_transitions -= static_cast<int64_t>(pending.front().transitions.size());
+      dropped_buffer += static_cast<int64_t>(pending.front().transitions.size());
+      pending.pop_front();
+    }
+    flush(false);
+    if (Clock::now() - last_heartbeat >= std::chrono::duration<double>(cfg.heartbeat_s)) {
+      transport.Send(common::EncodeHeartbeat({wc.worker_id, worker.policy_version(), sent_total, worker.env_steps()}));
+      last_heartbeat = Clock::now();
+    }
+  }
+  flush(true);
+  transport.Send(common::EncodeGoodbye({wc.worker_id, sent_total, versions_received, worker.policy_version(), dropped_buffer}));
+  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer",
+               wc.worker_id, stop_reason, sent_total, dropped_buffer);
+  return 0;
+}
+
+}  // namespace macmappo::actor

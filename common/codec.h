@@ -1,0 +1,133 @@
+// Conversions between the wire format (proto/macmappo.proto) and our structs, with validation.
+// Generated types stop here: everything past the codec works on common:: structs.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "common/kv.h"
+#include "common/task_spec.h"
+#include "common/transition.h"
+
+namespace macmappo::common {
+
+// Version of the message schema; a message with another version is rejected.
+inline constexpr uint32_t kSchemaVersion = 1;
+
+// Build identifier sent in hellos.
+inline constexpr const char* kBuildVersion = "macmappo-0.1.0";
+
+// --- worker -> learner (PUSH) ---
+
+struct RolloutMessage {
+  int32_t worker_id = 0;
+  int64_t batch_seq = 0;
+  int64_t sent_transitions_total = 0;
+  std::vector<EpisodeRecord> episodes;
+};
+
+struct HeartbeatMessage {
+  int32_t worker_id = 0;
+  int64_t policy_version = 0;
+  int64_t sent_transitions_total = 0;
+  int64_t env_steps_total = 0;
+};
+
+struct GoodbyeMessage {
+  int32_t worker_id = 0;
+  int64_t sent_transitions_total = 0;
+  int64_t versions_received = 0;
+  int64_t last_version = 0;
+  int64_t dropped_buffer = 0;
+};
+
+// One decoded worker message: exactly one of the three is set.
+struct WorkerMessageDecoded {
+  std::optional<RolloutMessage> rollout;
+  std::optional<HeartbeatMessage> heartbeat;
+  std::optional<GoodbyeMessage> goodbye;
+};
+
+std::string EncodeRollout(const RolloutMessage& m);
+std::string EncodeHeartbeat(const HeartbeatMessage& m);
+std::string EncodeGoodbye(const GoodbyeMessage& m);
+
+// Parses and validates a worker message. With `spec`, every transition must fit it (agent index,
+// obs / state / action sizes, float32 tensors whose data matches their shape) and every number
+// must be finite; durations >= 1, gamma_pow in [0, 1], per-agent stats sized for the task.
+// Returns "" and fills `out`, or returns why the message is rejected (out is then unspecified).
+std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
+                                WorkerMessageDecoded& out);
+
+// --- request / reply (REQ -> REP) ---
+
+struct ConfigRequestMessage {
+  std::string build_version = kBuildVersion;
+  int32_t requested_worker_id = -1;
+};
+
+struct ConfigReplyMessage {
+  bool accepted = false;
+  std::string reason;
+  int32_t worker_id = 0;
+  KeyValues run_config;
+  int32_t num_envs = 0;
+  uint64_t base_seed = 0;
+  int64_t env_steps_per_version = 0;
+};
+
+struct HelloMessage {
+  int32_t worker_id = 0;
+  std::string build_version = kBuildVersion;
+  std::string scenario;
+  KeyValues params;
+  TaskSpec spec;
+};
+
+struct WeightsMessage {
+  int64_t version = 0;
+  std::string actor_blob;           // WeightsBlob serialization
+  uint32_t eval_round = 0;
+  uint32_t eval_episodes = 0;
+};
+
+struct HelloReplyMessage {
+  bool accepted = false;
+  std::string reason;
+  WeightsMessage weights;
+};
+
+// A request is a config request or a hello.
+struct RequestDecoded {
+  std::optional<ConfigRequestMessage> config;
+  std::optional<HelloMessage> hello;
+};
+
+struct ReplyDecoded {
+  std::optional<ConfigReplyMessage> config;
+  std::optional<HelloReplyMessage> hello;
+};
+
+std::string EncodeConfigRequest(const ConfigRequestMessage& m);
+std::string EncodeHello(const HelloMessage& m);
+std::string EncodeConfigReply(const ConfigReplyMessage& m);
+std::string EncodeHelloReply(const HelloReplyMessage& m);
+// Each returns "" or why the bytes are rejected.
+std::string DecodeRequest(std::string_view bytes, RequestDecoded& out);
+std::string DecodeReply(std::string_view bytes, ReplyDecoded& out);
+
+// --- learner -> workers (PUB) ---
+
+struct BroadcastDecoded {
+  std::optional<WeightsMessage> weights;
+  std::optional<std::string> stop_reason;
+};
+
+std::string EncodeWeightsBroadcast(const WeightsMessage& m);
+std::string EncodeStopBroadcast(const std::string& reason);
+std::string DecodeBroadcast(std::string_view bytes, BroadcastDecoded& out);
+
+}  // namespace macmappo::common

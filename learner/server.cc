@@ -1,0 +1,397 @@
+#include "learner/server.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "common/codec.h"
+#include "learner/checkpoint.h"
+#include "learner/learner.h"
+
+namespace macmappo::learner {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct WorkerAccount {
+  int64_t sent_before = 0;        // sent by earlier incarnations (restarted workers)
+  int64_t received_before = 0;    // received from earlier incarnations
+  int64_t sent = 0;               // as this incarnation last reported
+  int64_t received = 0;           // transitions in decoded messages, all incarnations
+  int64_t received_inc = 0;       // ... of this incarnation
+  int64_t unused_at_stop = 0;     // arrived after the learner stopped training
+  int64_t accepted = 0;
+  int64_t dropped_stale = 0;
+  int64_t dropped_invalid = 0;
+  int64_t dropped_incomplete = 0;
+  int64_t invalid_messages = 0;
+  bool said_goodbye = false;
+  int64_t versions_received = 0;  // reported in the goodbye
+  int64_t last_version = -1;
+  int64_t dropped_buffer = 0;
+  bool gone = false;
+  Clock::time_point last_seen = Clock::now();
+};
+
+// A sliding window of (time, env_steps) for rates.
+struct RateWindow {
+  std::deque<std::pair<double, int64_t>> points;
+  void Add(double t, int64_t steps) {
+    points.emplace_back(t, steps);
+    while (points.size() > 2 && points.front().first < t - 120.0) points.pop_front();
+  }
+  double Rate(double now, double window) const {
+    for (const auto& p : points) {
+      if (p.first >= now - window) {
+        const auto& last = points.back();
+        return last.first > p.first ? static_cast<double>(last.second - p.second) / (last.first - p.first) : 0.0;
+      }
+    }
+    return 0.0;
+  }
+};
+
+double Mean(const std::vector<double>& v) {
+  if (v.empty()) return std::nan("");
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+double AgentMean(const std::vector<double>& v) { return Mean(v); }
+
+std::string Fmt(double x) {
+  if (std::isnan(x)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", x);
+  return buf;
+}
+
+}  // namespace
+
+int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
+                     const ServerConfig& sc, const std::function<void()>& on_tick,
+                     const std::atomic<bool>* stop) {
+  fs::create_directories(sc.run_dir);
+  const fs::path ckpt_dir = fs::path(sc.run_dir) / "checkpoints";
+  Learner learner(task, config);
+  SetCheckpointRunConfig(learner, sc.run_config);
+  if (sc.resume) {
+    const std::string path = ResolveCheckpoint(sc.run_dir);
+    learner.LoadFrom(path);
+    spdlog::info("learner: resumed from {} (update {}, {} env steps, version {})", path,
+                 learner.counters().updates, learner.counters().env_steps, learner.counters().version);
+  }
+  common::LearnerTransport transport(sc.bind, sc.transport);
+  spdlog::info("learner: bound {} (rollouts), +1 weights, +2 requests; run dir {}", sc.bind, sc.run_dir);
+
+  // metrics.csv (appended on resume)
+  const fs::path metrics_path = fs::path(sc.run_dir) / "metrics.csv";
+  const bool new_metrics = !fs::exists(metrics_path) || !sc.resume;
+  std::ofstream metrics(metrics_path, new_metrics ? std::ios::trunc : std::ios::app);
+  if (new_metrics) {
+    metrics << "update,version,env_steps,episodes,train_return,eval_return,team_return,eval_team_return,"
+               "cost,collisions,macro_actions_per_episode,episode_length,env_steps_per_second,"
+               "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
+               "clip_fraction,explained_variance,actor_grad_norm,critic_grad_norm,lr,batch_transitions,"
+               "batch_env_steps,update_s,wall_s\n";
+  }
+
+  std::map<int, WorkerAccount> workers;
+  int next_worker_id = 0;
+  common::WeightsMessage current;
+  uint32_t eval_round = 0;
+  int64_t next_eval_at = sc.eval_every_episodes > 0 ? learner.counters().episodes + sc.eval_every_episodes : -1;
+  const auto make_weights = [&] {
+    current.version = learner.counters().version;
+    current.actor_blob = learner.ExportWeights().Serialize();
+    current.eval_round = eval_round;
+    const int n = sc.expected_workers > 0 ? sc.expected_workers : std::max<int>(1, static_cast<int>(workers.size()));
+    current.eval_episodes = static_cast<uint32_t>(std::max(1, (sc.eval_episodes + n - 1) / n));
+  };
+  make_weights();
+
+  // episode statistics since the last update
+  std::vector<double> ep_returns, ep_team, ep_costs, ep_collisions, ep_macros, ep_lengths;
+  std::vector<double> eval_returns, eval_team;
+  double last_eval_return = std::nan(""), last_eval_team = std::nan("");
+  int eval_round_seen = -1;
+  int64_t used = 0;
+
+  const Clock::time_point start = Clock::now();
+  const auto now_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  RateWindow rates;
+  rates.Add(0.0, learner.counters().env_steps);
+  Clock::time_point last_tick = Clock::now();
+  std::string stop_reason;
+  bool draining = false;
+
+  const auto budget_reached = [&]() -> std::string {
+    if (sc.env_steps_budget > 0 && learner.counters().env_steps >= sc.env_steps_budget) return "env-steps budget";
+    if (sc.updates_budget > 0 && learner.counters().updates >= sc.updates_budget) return "updates budget";
+    if (sc.wall_clock_s > 0 && now_s() >= sc.wall_clock_s) return "wall-clock budget";
+    if (stop != nullptr && stop->load()) return "interrupted";
+    return "";
+  };
+
+  const auto handle_request = [&](const std::string& bytes) {
+    common::RequestDecoded req;
+    if (const std::string e = common::DecodeRequest(bytes, req); !e.empty()) {
+      common::ConfigReplyMessage r;
+      r.reason = "bad request: " + e;
+      transport.Reply(common::EncodeConfigReply(r));
+      return;
+    }
+    if (req.config) {
+      common::ConfigReplyMessage r;
+      if (req.config->build_version != common::kBuildVersion) {
+        r.reason = "build " + req.config->build_version + " != learner build " + common::kBuildVersion;
+      } else {
+        r.accepted = true;
+        r.worker_id = req.config->requested_worker_id >= 0 ? req.config->requested_worker_id : next_worker_id;
+        next_worker_id = std::max(next_worker_id, r.worker_id + 1);
+        r.run_config = sc.worker_config;
+        r.num_envs = sc.num_envs_per_worker;
+        r.base_seed = sc.base_seed;
+        r.env_steps_per_version = sc.env_steps_per_version;
+      }
+      transport.Reply(common::EncodeConfigReply(r));
+      return;
+    }
+    common::HelloReplyMessage r;
+    const std::string diff = common::DiffTaskSpecs(req.hello->spec, task);
+    if (!diff.empty()) {
+      r.reason = "spec does not match the learner's: " + diff;
+      spdlog::warn("learner: rejected worker {}: {}", req.hello->worker_id, r.reason);
+    } else {
+      r.accepted = true;
+      WorkerAccount& a = workers[req.hello->worker_id];
+      // a restarted worker counts from 0 again: fold the old incarnation in
+      a.sent_before += a.sent;
+      a.received_before += a.received_inc;
+      a.sent = 0;
+      a.received_inc = 0;
+      a.gone = false;
+      a.said_goodbye = false;
+      a.last_seen = Clock::now();
+      make_weights();
+      r.weights = current;
+      spdlog::info("learner: worker {} joined ({} registered)", req.hello->worker_id, workers.size());
+    }
+    transport.Reply(common::EncodeHelloReply(r));
+  };
+
+  const auto handle_worker = [&](const std::string& bytes) {
+    common::WorkerMessageDecoded msg;
+    const std::string e = common::DecodeWorkerMessage(bytes, &task, msg);
+    if (!e.empty()) {
+      // cannot attribute a message that does not decode: count it under worker -1
+      WorkerAccount& a = workers[-1];
+      ++a.invalid_messages;
+      spdlog::warn("learner: rejected a worker message: {}", e);
+      return;
+    }
+    const int id = msg.rollout ? msg.rollout->worker_id : msg.heartbeat ? msg.heartbeat->worker_id : msg.goodbye->worker_id;
+    auto it = workers.find(id);
+    if (it == workers.end()) {
+      ++workers[-1].invalid_messages;
+      spdlog::warn("learner: message from unregistered worker {}", id);
+      return;
+    }
+    WorkerAccount& a = it->second;
+    a.last_seen = Clock::now();
+    a.gone = false;
+    if (msg.heartbeat) {
+      a.sent = std::max(a.sent, msg.heartbeat->sent_transitions_total);
+      return;
+    }
+    if (msg.goodbye) {
+      a.sent = std::max(a.sent, msg.goodbye->sent_transitions_total);
+      a.said_goodbye = true;
+      a.versions_received = msg.goodbye->versions_received;
+      a.last_version = msg.goodbye->last_version;
+      a.dropped_buffer += msg.goodbye->dropped_buffer;
+      return;
+    }
+    a.sent = std::max(a.sent, msg.rollout->sent_transitions_total);
+    for (const common::EpisodeRecord& ep : msg.rollout->episodes) {
+      const common::EpisodeSummary& s = ep.stats;
+      if (s.evaluation) {
+        eval_returns.push_back(AgentMean(s.returns));
+        eval_team.push_back(s.team_return);
+        continue;
+      }
+      const int64_t n = static_cast<int64_t>(ep.transitions.size());
+      a.received += n;
+      a.received_inc += n;
+      if (draining) {
+        a.unused_at_stop += n;
+        continue;
+      }
+      const int64_t stale_before = learner.counters().dropped_stale;
+      try {
+        const int acc = learner.AddEpisode(ep.transitions, s.length);
+        a.accepted += acc;
+        a.dropped_stale += learner.counters().dropped_stale - stale_before;
+      } catch (const std::invalid_argument& err) {
+        a.dropped_invalid += n;
+        spdlog::warn("learner: worker {} episode rejected: {}", id, err.what());
+        continue;
+      }
+      ep_returns.push_back(AgentMean(s.returns));
+      ep_team.push_back(s.team_return);
+      ep_costs.push_back(AgentMean(s.costs));
+      ep_collisions.push_back(static_cast<double>(s.collisions));
+      double macros = 0;
+      for (int k : s.macro_actions) macros += k;
+      ep_macros.push_back(macros);
+      ep_lengths.push_back(s.length);
+    }
+  };
+
+  while (true) {
+    stop_reason = budget_reached();
+    if (!stop_reason.empty()) break;
+    // receive until a batch is ready (or briefly idle)
+    const common::LearnerTransport::Incoming in = transport.Poll(std::chrono::milliseconds(50));
+    if (in.kind == common::LearnerTransport::Kind::kRequest) handle_request(in.bytes);
+    if (in.kind == common::LearnerTransport::Kind::kWorker) handle_worker(in.bytes);
+
+    if (Clock::now() - last_tick >= std::chrono::milliseconds(100)) {
+      last_tick = Clock::now();
+      if (on_tick) on_tick();
+      for (auto& [id, a] : workers) {
+        if (id >= 0 && !a.gone && !a.said_goodbye &&
+            Clock::now() - a.last_seen > std::chrono::duration<double>(sc.worker_timeout_s)) {
+          a.gone = true;
+          spdlog::warn("learner: worker {} silent for {:.0f} s, declared gone", id, sc.worker_timeout_s);
+        }
+      }
+    }
+    if (!learner.ReadyToUpdate()) continue;
+
+    // update, broadcast, log
+    const Clock::time_point t0 = Clock::now();
+    const UpdateStats st = learner.Update();
+    used += st.batch_transitions;
+    const double update_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (next_eval_at >= 0 && learner.counters().episodes >= next_eval_at) {
+      ++eval_round;
+      next_eval_at += sc.eval_every_episodes;
+    }
+    make_weights();
+    transport.Publish("w", common::EncodeWeightsBroadcast(current));
+    if (!eval_returns.empty()) {
+      last_eval_return = Mean(eval_returns);
+      last_eval_team = Mean(eval_team);
+      eval_returns.clear();
+      eval_team.clear();
+      eval_round_seen = static_cast<int>(eval_round);
+    }
+    const double t = now_s();
+    rates.Add(t, learner.counters().env_steps);
+    const double r10 = rates.Rate(t, 10.0), r60 = rates.Rate(t, 60.0);
+    double eta = std::nan("");
+    if (sc.env_steps_budget > 0 && r60 > 0) eta = static_cast<double>(sc.env_steps_budget - learner.counters().env_steps) / r60;
+    spdlog::info(
+        "update {} | env steps {} ({:.0f}/s 10s, {:.0f}/s 60s) | episodes {} | return {:.3f} eval {} | cost {:.3f} | "
+        "macro/ep {:.1f} | lag {:.0f}/{:.2f}/{:.0f} | pi {:.4f} v {:.4f} ent {:.3f} kl {:.4f} | ETA {}",
+        st.update, learner.counters().env_steps, r10, r60, learner.counters().episodes, Mean(ep_returns),
+        Fmt(last_eval_return), Mean(ep_costs), Mean(ep_macros), st.policy_lag_min, st.policy_lag_mean,
+        st.policy_lag_max, st.policy_loss, st.value_loss, st.entropy, st.approx_kl,
+        std::isnan(eta) ? std::string("?") : Fmt(eta) + " s");
+    metrics << st.update << ',' << st.version << ',' << learner.counters().env_steps << ','
+            << learner.counters().episodes << ',' << Fmt(Mean(ep_returns)) << ',' << Fmt(last_eval_return) << ','
+            << Fmt(Mean(ep_team)) << ',' << Fmt(last_eval_team) << ',' << Fmt(Mean(ep_costs)) << ','
+            << Fmt(Mean(ep_collisions)) << ',' << Fmt(Mean(ep_macros)) << ',' << Fmt(Mean(ep_lengths)) << ','
+            << Fmt(r10) << ',' << Fmt(st.policy_lag_min) << ',' << Fmt(st.policy_lag_mean) << ','
+            << Fmt(st.policy_lag_max) << ',' << Fmt(st.policy_loss) << ',' << Fmt(st.value_loss) << ','
+            << Fmt(st.entropy) << ',' << Fmt(st.approx_kl) << ',' << Fmt(st.clip_fraction) << ','
+            << Fmt(st.explained_variance) << ',' << Fmt(st.actor_grad_norm) << ',' << Fmt(st.critic_grad_norm)
+            << ',' << Fmt(st.lr) << ',' << st.batch_transitions << ',' << st.batch_env_steps << ','
+            << Fmt(update_s) << ',' << Fmt(t) << '\n';
+    metrics.flush();
+    ep_returns.clear();
+    ep_team.clear();
+    ep_costs.clear();
+    ep_collisions.clear();
+    ep_macros.clear();
+    ep_lengths.clear();
+    (void)eval_round_seen;
+    if (learner.counters().updates % config.checkpoint_every == 0) {
+      WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
+    }
+  }
+
+  // stop: final checkpoint, tell the workers, collect their goodbyes for the accounting
+  spdlog::info("learner: stopping ({}) at update {}, {} env steps", stop_reason, learner.counters().updates,
+               learner.counters().env_steps);
+  const std::string final_ckpt = WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
+  spdlog::info("learner: final checkpoint {}", final_ckpt);
+  draining = true;
+  const Clock::time_point drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(sc.drain_s));
+  Clock::time_point last_stop = Clock::time_point{};
+  while (Clock::now() < drain_until) {
+    if (Clock::now() - last_stop > std::chrono::milliseconds(200)) {
+      transport.Publish("s", common::EncodeStopBroadcast(stop_reason));
+      last_stop = Clock::now();
+    }
+    bool all_done = true;
+    for (const auto& [id, a] : workers) {
+      if (id >= 0 && !a.gone && !a.said_goodbye) all_done = false;
+    }
+    if (all_done && !workers.empty()) break;
+    const common::LearnerTransport::Incoming in = transport.Poll(std::chrono::milliseconds(50));
+    if (in.kind == common::LearnerTransport::Kind::kRequest) handle_request(in.bytes);
+    if (in.kind == common::LearnerTransport::Kind::kWorker) handle_worker(in.bytes);
+  }
+
+  // accounting: per worker and total
+  nlohmann::json acc;
+  WorkerAccount total;
+  for (const auto& [id, a] : workers) {
+    // what a worker reported as sent but never arrived was lost with a dead process
+    const int64_t incomplete = a.said_goodbye ? 0 : std::max<int64_t>(0, a.sent - a.received_inc);
+    const int64_t sent = a.sent_before + a.sent;
+    nlohmann::json j = {{"sent", sent}, {"received", a.received}, {"accepted", a.accepted},
+                        {"unused_at_stop", a.unused_at_stop},
+                        {"dropped_stale", a.dropped_stale}, {"dropped_invalid", a.dropped_invalid},
+                        {"dropped_incomplete", a.dropped_incomplete + incomplete},
+                        {"invalid_messages", a.invalid_messages}, {"clean_exit", a.said_goodbye},
+                        {"dropped_buffer", a.dropped_buffer},
+                        {"versions_received", a.versions_received}, {"last_version", a.last_version}};
+    acc["workers"][std::to_string(id)] = j;
+    total.sent += sent;
+    total.unused_at_stop += a.unused_at_stop;
+    total.received += a.received;
+    total.accepted += a.accepted;
+    total.dropped_stale += a.dropped_stale;
+    total.dropped_invalid += a.dropped_invalid;
+    total.dropped_incomplete += a.dropped_incomplete + incomplete;
+    total.invalid_messages += a.invalid_messages;
+  }
+  acc["total"] = {{"sent", total.sent}, {"received", total.received}, {"accepted", total.accepted},
+                  {"dropped_stale", total.dropped_stale}, {"dropped_invalid", total.dropped_invalid},
+                  {"dropped_incomplete", total.dropped_incomplete}, {"invalid_messages", total.invalid_messages},
+                  {"used", used}, {"pending_unused", learner.pending_transitions()},
+                  {"unused_at_stop", total.unused_at_stop}};
+  acc["env_steps"] = learner.counters().env_steps;
+  acc["updates"] = learner.counters().updates;
+  acc["version"] = learner.counters().version;
+  std::ofstream(fs::path(sc.run_dir) / "accounting.json") << acc.dump(1) << '\n';
+  spdlog::info("learner: accounting: sent {} received {} accepted {} stale {} invalid {} incomplete {} used {} "
+               "pending {} after-stop {}",
+               total.sent, total.received, total.accepted, total.dropped_stale, total.dropped_invalid,
+               total.dropped_incomplete, used, learner.pending_transitions(), total.unused_at_stop);
+  return 0;
+}
+
+}  // namespace macmappo::learner

@@ -1,0 +1,49 @@
+// The learner process: binds the runtime's sockets, registers workers (checking their spec),
+// validates and accounts every incoming transition, runs PPO updates, broadcasts versioned
+// weights, schedules evaluation rounds, logs progress, writes RUN_DIR/metrics.csv,
+// RUN_DIR/checkpoints/ and RUN_DIR/accounting.json, and stops at its budget.
+// One thread: receive, validate and append between updates (ZeroMQ queues what arrives during an
+// update, bounded by the high-water marks).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "common/kv.h"
+#include "common/task_spec.h"
+#include "common/transport.h"
+#include "learner/config.h"
+
+namespace macmappo::learner {
+
+struct ServerConfig {
+  std::string bind = "tcp://0.0.0.0:5555";  // learner address (see common/transport.h)
+  std::string run_dir = "runs/run";          // metrics, checkpoints, accounting
+  bool resume = false;                       // continue from the newest checkpoint in run_dir
+  int64_t env_steps_budget = 2000000;        // stop after this many env steps (0: no limit)
+  int64_t updates_budget = 0;                // stop after this many updates (0: no limit)
+  double wall_clock_s = 0.0;                 // stop after this long (0: no limit)
+  int num_envs_per_worker = 16;              // envs each worker steps
+  uint64_t base_seed = 0;                    // worker w env j seed = base + w * K + j
+  int64_t eval_every_episodes = 5000;        // an evaluation round after this many episodes (0: off)
+  int eval_episodes = 10;                    // deterministic episodes per round, all workers
+  double worker_timeout_s = 30.0;            // a silent worker is declared gone
+  double drain_s = 5.0;                      // at stop, wait this long for workers' goodbyes
+  int expected_workers = 0;                  // for the evaluation split; 0: workers registered
+  int64_t env_steps_per_version = 0;         // worker pacing (0: unpaced); see ConfigReply
+  common::TransportConfig transport;
+  common::KeyValues worker_config;           // what workers need: scenario, params, macro, policy
+  common::KeyValues run_config;              // everything, saved with checkpoints
+};
+
+// Runs until a budget is reached or `stop` becomes true (then a final checkpoint is written).
+// `on_tick` (may be empty) is called about every 100 ms on this thread, e.g. to restart dead
+// local workers. Returns 0 on a normal stop. Throws std::runtime_error on setup failures (bind,
+// unreadable checkpoint for --resume).
+int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
+                     const ServerConfig& server, const std::function<void()>& on_tick,
+                     const std::atomic<bool>* stop);
+
+}  // namespace macmappo::learner

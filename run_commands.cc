@@ -1,0 +1,271 @@
+#include "run_commands.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include "actor/worker/worker_process.h"
+#include "learner/checkpoint.h"
+#include "learner/server.h"
+#include "run_config.h"
+
+namespace macmappo {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::atomic<bool> g_stop{false};
+
+void OnSignal(int) { g_stop.store(true); }
+
+void InstallSignalHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+// True when TCP `port` on 127.0.0.1 can be bound right now.
+bool PortFree(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
+  ::close(fd);
+  return ok;
+}
+
+// A loopback address whose three consecutive ports are free.
+std::string FreeLoopbackAddress() {
+  for (int tries = 0; tries < 200; ++tries) {
+    const int port = 20000 + static_cast<int>((static_cast<unsigned>(::getpid()) * 7919u + tries * 104729u) % 40000u);
+    if (PortFree(port) && PortFree(port + 1) && PortFree(port + 2)) return "tcp://127.0.0.1:" + std::to_string(port);
+  }
+  throw std::runtime_error("no free loopback ports for the learner");
+}
+
+void SaveResolvedConfig(const RunConfig& rc, const std::string& run_dir) {
+  fs::create_directories(run_dir);
+  std::ofstream out(fs::path(run_dir) / "config.txt");
+  out << "# resolved configuration of this run (macmappo train --config accepts this file)\n";
+  for (const auto& [k, v] : rc.resolved) out << k << '=' << v << '\n';
+}
+
+struct TrainFlags {
+  std::string config;
+  int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::string run_dir;
+  std::string bind;
+  bool resume = false;
+  std::vector<std::string> overrides;
+};
+
+// Local worker processes: fork + exec of this binary's `worker` command; restarted when one dies.
+class LocalWorkers {
+ public:
+  LocalWorkers(std::string connect, int n) : connect_(std::move(connect)) {
+    for (int i = 0; i < n; ++i) Start(i);
+  }
+  ~LocalWorkers() { StopAll(); }
+
+  // Restarts workers that exited while training runs.
+  void Reap(bool restart) {
+    for (auto& [id, pid] : pids_) {
+      int status = 0;
+      if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
+        pid = -1;
+        if (restart) {
+          spdlog::warn("train: worker {} exited (status {}), restarting", id, status);
+          ++restarts_;
+          Start(id);
+        }
+      }
+    }
+  }
+  // Waits for every worker to exit (they stop on the learner's broadcast), then kills leftovers.
+  void StopAll() {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    for (auto& [id, pid] : pids_) {
+      while (pid > 0 && std::chrono::steady_clock::now() < deadline) {
+        int status = 0;
+        if (::waitpid(pid, &status, WNOHANG) == pid) pid = -1;
+        else std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling a child's exit
+      }
+      if (pid > 0) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+        pid = -1;
+      }
+    }
+  }
+  int restarts() const { return restarts_; }
+
+ private:
+  void Start(int id) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const std::string wid = std::to_string(id);
+      execl("/proc/self/exe", "macmappo", "worker", "--connect", connect_.c_str(), "--worker-id",
+            wid.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    if (pid < 0) throw std::runtime_error("fork failed for worker " + std::to_string(id));
+    pids_[id] = pid;
+  }
+
+  std::string connect_;
+  std::map<int, pid_t> pids_;
+  int restarts_ = 0;
+};
+
+common::KeyValues CollectKv(const std::string& config_file, const std::vector<std::string>& overrides) {
+  common::KeyValues kv;
+  if (!config_file.empty()) ReadConfigFile(config_file, kv);
+  common::KeyValues over;
+  common::ParseKeyValues(overrides, over);
+  for (const auto& [k, v] : over) kv[k] = v;
+  return kv;
+}
+
+std::string DefaultRunDir(const RunConfig& rc) {
+  char stamp[32];
+  const std::time_t t = std::time(nullptr);
+  std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", std::localtime(&t));
+  return "runs/" + rc.scenario + "_" + (rc.macro.primitive ? "primitive" : "macro") + "_" + stamp + "_" +
+         std::to_string(::getpid());
+}
+
+int RunTrain(const TrainFlags& f) {
+  common::KeyValues kv = CollectKv(f.config, f.overrides);
+  if (f.resume) {
+    if (f.run_dir.empty()) throw std::invalid_argument("--resume needs --run-dir");
+    common::KeyValues saved = learner::ReadCheckpointRunConfig(learner::ResolveCheckpoint(f.run_dir));
+    for (const auto& [k, v] : kv) saved[k] = v;
+    kv = saved;
+  }
+  RunConfig rc = ParseRunConfig(kv);
+  rc.server.run_dir = f.run_dir.empty() ? DefaultRunDir(rc) : f.run_dir;
+  rc.server.resume = f.resume;
+  rc.server.bind = f.bind.empty() ? FreeLoopbackAddress() : f.bind;
+  rc.server.expected_workers = f.workers;
+  rc.SetPacing(f.workers);
+  SaveResolvedConfig(rc, rc.server.run_dir);
+  spdlog::info("train: {} ({}), {} workers x {} envs, budget {} env steps, run dir {}", rc.scenario,
+               rc.macro.primitive ? "primitive" : "macro", f.workers, rc.server.num_envs_per_worker,
+               rc.server.env_steps_budget, rc.server.run_dir);
+  for (const auto& [k, v] : rc.resolved) spdlog::debug("config {}={}", k, v);
+  InstallSignalHandlers();
+  std::string connect = rc.server.bind;
+  if (connect.rfind("tcp://0.0.0.0:", 0) == 0) connect = "tcp://127.0.0.1:" + connect.substr(14);
+  std::unique_ptr<LocalWorkers> workers;
+  bool training = true;
+  const auto tick = [&] {
+    if (!workers) workers = std::make_unique<LocalWorkers>(connect, f.workers);
+    workers->Reap(training);
+  };
+  const int rc_code = learner::RunLearnerServer(rc.task, rc.learner, rc.server, tick, &g_stop);
+  training = false;
+  if (workers) {
+    workers->StopAll();
+    spdlog::info("train: done; {} worker restarts; run dir {}", workers->restarts(), rc.server.run_dir);
+  }
+  return rc_code;
+}
+
+struct LearnerFlags {
+  std::string bind = "tcp://0.0.0.0:5555";
+  std::string run_dir;
+  std::string config;
+  bool resume = false;
+  int expected_workers = 0;
+  std::vector<std::string> overrides;
+};
+
+int RunLearner(const LearnerFlags& f) {
+  common::KeyValues kv = CollectKv(f.config, f.overrides);
+  if (f.resume) {
+    common::KeyValues saved = learner::ReadCheckpointRunConfig(learner::ResolveCheckpoint(f.run_dir));
+    for (const auto& [k, v] : kv) saved[k] = v;
+    kv = saved;
+  }
+  RunConfig rc = ParseRunConfig(kv);
+  rc.server.run_dir = f.run_dir;
+  rc.server.resume = f.resume;
+  rc.server.bind = f.bind;
+  rc.server.expected_workers = f.expected_workers;
+  rc.SetPacing(f.expected_workers);
+  SaveResolvedConfig(rc, f.run_dir);
+  InstallSignalHandlers();
+  return learner::RunLearnerServer(rc.task, rc.learner, rc.server, nullptr, &g_stop);
+}
+
+}  // namespace
+
+void RegisterRunCommands(CLI::App& app, int& exit_code) {
+  // train
+  auto tf = std::make_shared<TrainFlags>();
+  CLI::App* train = app.add_subcommand(
+      "train", "Train: one learner plus N local worker processes on loopback (the main job)");
+  train->add_option("--config", tf->config, "key=value config file (see configs/)");
+  train->add_option("--workers", tf->workers, "Local worker processes (default: number of cores)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
+  train->add_option("--run-dir", tf->run_dir, "Run directory (default: runs/<scenario>_<mode>_<time>)");
+  train->add_option("--bind", tf->bind, "Learner address (default: a free tcp://127.0.0.1 port)");
+  train->add_flag("--resume", tf->resume, "Continue the run in --run-dir from its newest checkpoint");
+  train->add_option("overrides", tf->overrides,
+                    "key=value settings: scenario, scenario parameters, macro, learner and runtime keys "
+                    "(e.g. scenario=simple_spread N=3 mode=macro env_steps=2000000 lr=7e-4)");
+  train->callback([tf, &exit_code] { exit_code = RunTrain(*tf); });
+
+  // learner
+  auto lf = std::make_shared<LearnerFlags>();
+  CLI::App* learner_cmd = app.add_subcommand("learner", "Run the learner alone; workers connect to --bind");
+  learner_cmd->add_option("--bind", lf->bind, "Address to bind (ports P, P+1, P+2)")->capture_default_str();
+  learner_cmd->add_option("--run-dir", lf->run_dir, "Run directory")->required();
+  learner_cmd->add_option("--config", lf->config, "key=value config file (see configs/)");
+  learner_cmd->add_flag("--resume", lf->resume, "Continue from the newest checkpoint in --run-dir");
+  learner_cmd->add_option("--expected-workers", lf->expected_workers,
+                          "Workers that will join (splits evaluation episodes; 0: those registered)")
+      ->capture_default_str();
+  learner_cmd->add_option("overrides", lf->overrides, "key=value settings (as for train)");
+  learner_cmd->callback([lf, &exit_code] { exit_code = RunLearner(*lf); });
+
+  // worker
+  auto wf = std::make_shared<actor::WorkerProcessConfig>();
+  CLI::App* worker = app.add_subcommand("worker", "Run one rollout worker; it takes its settings from the learner");
+  worker->add_option("--connect", wf->connect, "The learner's address")->capture_default_str();
+  worker->add_option("--worker-id", wf->worker_id, "Worker id (-1: assigned by the learner)")->capture_default_str();
+  worker->add_option("--connect-deadline", wf->connect_deadline_s, "Give up after this many seconds without the learner")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 1e6));
+  worker->add_option("--flush-transitions", wf->flush_transitions, "Push a batch at this many pending transitions")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000000));
+  worker->add_option("--flush-ms", wf->flush_ms, "... or this long after the first pending episode [ms]")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 600000));
+  worker->callback([wf, &exit_code] {
+    InstallSignalHandlers();
+    exit_code = actor::RunWorkerProcess(*wf, &g_stop);
+  });
+}
+
+}  // namespace macmappo
