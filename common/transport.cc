@@ -53,12 +53,18 @@ void Bind(zmq::socket_t& s, const std::string& ep) {
   }
 }
 
+// One context per process, so inproc:// endpoints connect across objects.
+zmq::context_t& SharedContext() {
+  static zmq::context_t ctx{1};
+  return ctx;
+}
+
 std::string ToString(const zmq::message_t& m) { return std::string(static_cast<const char*>(m.data()), m.size()); }
 
 }  // namespace
 
 struct LearnerTransport::Impl {
-  zmq::context_t ctx{1};
+  zmq::context_t& ctx = SharedContext();
   zmq::socket_t pull{ctx, zmq::socket_type::pull};
   zmq::socket_t pub{ctx, zmq::socket_type::pub};
   zmq::socket_t rep{ctx, zmq::socket_type::rep};
@@ -105,7 +111,7 @@ void LearnerTransport::Publish(const std::string& topic, const std::string& byte
 }
 
 struct WorkerTransport::Impl {
-  zmq::context_t ctx{1};
+  zmq::context_t& ctx = SharedContext();
   TransportConfig config;
   Endpoints ep;
   zmq::socket_t push{ctx, zmq::socket_type::push};

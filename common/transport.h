@@ -3,7 +3,8 @@
 //   rollouts  workers PUSH -> learner PULL   at the address itself       (tcp://H:P, ipc://X)
 //   weights   learner PUB  -> workers SUB    at port P+1 / X.pub
 //   requests  workers REQ  -> learner REP    at port P+2 / X.req (config, hello + current weights)
-// The learner binds, workers connect. Each object belongs to the thread that created it.
+// The learner binds, workers connect. Each object belongs to the thread that created it; all
+// share one process-wide ZeroMQ context, so inproc:// works between objects of one process.
 #pragma once
 
 #include <chrono>

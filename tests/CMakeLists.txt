@@ -32,3 +32,9 @@ macmappo_add_test(learner_test
     learner/learning_test.cc
   LIBS macmappo::learner macmappo::actor_worker
   LABELS torch)
+
+macmappo_add_test(common_test
+  SOURCES
+    common/codec_test.cc
+    common/transport_test.cc
+  LIBS macmappo::common)
