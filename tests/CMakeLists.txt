@@ -38,3 +38,10 @@ macmappo_add_test(common_test
     common/codec_test.cc
     common/transport_test.cc
   LIBS macmappo::common)
+
+macmappo_add_test(runtime_test
+  SOURCES
+    runtime/runtime_test.cc
+  LIBS nlohmann_json::nlohmann_json
+  LABELS runtime)
+add_dependencies(runtime_test macmappo)

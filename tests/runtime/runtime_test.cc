@@ -1,0 +1,202 @@
+// The actor-learner runtime end to end: learner plus 2 worker processes over loopback TCP (via
+// `macmappo train`, and as separate `learner` / `worker` processes), and the same with the
+// learner and each worker in its own network namespace joined by veth links.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/cli/cli_test_util.h"
+
+namespace macmappo {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::string kCli = MACMAPPO_CLI_PATH;
+// a small, fast run: 4 updates of 1,000 env steps on simple_spread
+const std::string kSmallRun =
+    "updates=4 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=60 eval_episodes=2 env_steps=0";
+
+fs::path TempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+// A child process running `sh -c command`, killed if still running at destruction.
+class Child {
+ public:
+  explicit Child(const std::string& command) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::setpgid(0, 0);
+      execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      ::kill(-pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  // Waits up to `timeout` for the exit; returns the exit code, or -1 on timeout / signal.
+  int Wait(std::chrono::seconds timeout) {
+    auto f = std::async(std::launch::async, [p = pid_] {
+      int status = 0;
+      ::waitpid(p, &status, 0);
+      return status;
+    });
+    if (f.wait_for(timeout) != std::future_status::ready) {
+      ::kill(-pid_, SIGKILL);
+      f.wait();
+      pid_ = -1;
+      return -1;
+    }
+    const int status = f.get();
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Checks the run directory of a finished run with `n_workers` clean workers.
+void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
+  // metrics: one row per update
+  std::ifstream m(run / "metrics.csv");
+  std::string header, line;
+  std::getline(m, header);
+  for (const char* col : {"update", "env_steps", "episodes", "train_return", "eval_return", "cost",
+                          "macro_actions_per_episode", "env_steps_per_second", "policy_lag_mean"}) {
+    EXPECT_NE(header.find(col), std::string::npos) << col;
+  }
+  int rows = 0;
+  bool saw_eval = false;
+  while (std::getline(m, line)) {
+    ++rows;
+    std::stringstream ss(line);
+    std::string cell;
+    for (int c = 0; c < 6 && std::getline(ss, cell, ','); ++c) {
+      if (c == 5 && !cell.empty()) saw_eval = true;
+    }
+  }
+  EXPECT_EQ(rows, updates);
+  EXPECT_TRUE(saw_eval) << "an evaluation round was reported";
+  // a checkpoint
+  bool ckpt = false;
+  for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
+    ckpt = ckpt || fs::exists(e.path() / "manifest.json");
+  }
+  EXPECT_TRUE(ckpt);
+  // accounting reconciles exactly
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  const json& t = acc.at("total");
+  EXPECT_EQ(acc.at("version").get<int>(), updates);
+  EXPECT_EQ(t.at("sent"), t.at("received"));
+  EXPECT_EQ(t.at("received").get<int64_t>(),
+            t.at("accepted").get<int64_t>() + t.at("dropped_stale").get<int64_t>() +
+                t.at("dropped_invalid").get<int64_t>() + t.at("unused_at_stop").get<int64_t>());
+  EXPECT_EQ(t.at("accepted").get<int64_t>(), t.at("used").get<int64_t>() + t.at("pending_unused").get<int64_t>());
+  EXPECT_GT(t.at("used").get<int64_t>(), 0);
+  EXPECT_EQ(t.at("dropped_invalid"), 0);
+  int workers = 0;
+  for (const auto& [id, w] : acc.at("workers").items()) {
+    if (id == "-1") continue;
+    ++workers;
+    EXPECT_TRUE(w.at("clean_exit").get<bool>()) << "worker " << id;
+    EXPECT_EQ(w.at("sent"), w.at("received")) << "worker " << id;
+    // joined at version 0 and applied every later version
+    EXPECT_EQ(w.at("versions_received").get<int>(), updates + 1) << "worker " << id;
+    EXPECT_EQ(w.at("last_version").get<int>(), updates) << "worker " << id;
+  }
+  EXPECT_EQ(workers, n_workers);
+}
+
+TEST(RuntimeTest, TrainRunsLearnerAndTwoWorkerProcessesOverLoopbackTcp) {
+  const fs::path run = TempDir("train_run");
+  const auto r = testing::RunCli("train --workers 2 --run-dir " + run.string() + " " + kSmallRun);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("tcp://127.0.0.1:"), std::string::npos) << "loopback TCP";
+  ExpectCompleteRun(run, 2, 4);
+  EXPECT_TRUE(fs::exists(run / "config.txt"));
+  fs::remove_all(run);
+}
+
+TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
+  const fs::path run = TempDir("apart_run");
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(41000 + ::getpid() % 9000);
+  Child learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+                " --expected-workers 2 " + kSmallRun + " > " + run.string() + ".learner.log 2>&1");
+  Child w0(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
+  Child w1(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
+  EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
+  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(w1.Wait(std::chrono::seconds(30)), 0);
+  ExpectCompleteRun(run, 2, 4);
+  fs::remove_all(run);
+  fs::remove(run.string() + ".learner.log");
+}
+
+// Runs `cmd` through the shell; true on exit status 0.
+bool Sh(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
+
+TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
+  if (::geteuid() != 0 || !Sh("command -v ip > /dev/null 2>&1") || !Sh("ip netns list > /dev/null 2>&1")) {
+    GTEST_SKIP() << "needs root and iproute2 (ip netns); multi-host test skipped";
+  }
+  // three hosts: mml (learner), mmw0 and mmw1 (workers), each worker on its own veth link
+  const std::string tag = std::to_string(::getpid() % 10000);
+  const std::string l = "mml" + tag, w0 = "mmw0" + tag, w1 = "mmw1" + tag;
+  const auto cleanup = [&] {
+    Sh("ip netns del " + l + " 2>/dev/null; ip netns del " + w0 + " 2>/dev/null; ip netns del " + w1 + " 2>/dev/null");
+  };
+  cleanup();
+  bool ok = Sh("ip netns add " + l) && Sh("ip netns add " + w0) && Sh("ip netns add " + w1);
+  for (int k = 0; k < 2 && ok; ++k) {
+    const std::string w = k == 0 ? w0 : w1;
+    const std::string a = "vl" + std::to_string(k) + tag, b = "vw" + std::to_string(k) + tag;
+    const std::string net = "10.213." + std::to_string(k + 1);
+    ok = Sh("ip link add " + a + " type veth peer name " + b) &&
+         Sh("ip link set " + a + " netns " + l) && Sh("ip link set " + b + " netns " + w) &&
+         Sh("ip -n " + l + " addr add " + net + ".1/24 dev " + a) &&
+         Sh("ip -n " + w + " addr add " + net + ".2/24 dev " + b) &&
+         Sh("ip -n " + l + " link set " + a + " up") && Sh("ip -n " + w + " link set " + b + " up") &&
+         Sh("ip -n " + w + " link set lo up");
+  }
+  ok = ok && Sh("ip -n " + l + " link set lo up");
+  if (!ok) {
+    cleanup();
+    GTEST_SKIP() << "could not create network namespaces here (no CAP_NET_ADMIN?); multi-host test skipped";
+  }
+  const fs::path run = TempDir("netns_run");
+  const int port = 42000 + ::getpid() % 9000;
+  {
+    Child learner("ip netns exec " + l + " " + kCli + " learner --bind tcp://0.0.0.0:" + std::to_string(port) +
+                  " --run-dir " + run.string() + " --expected-workers 2 " + kSmallRun + " > /dev/null 2>&1");
+    Child c0("ip netns exec " + w0 + " " + kCli + " worker --connect tcp://10.213.1.1:" + std::to_string(port) + " > /dev/null 2>&1");
+    Child c1("ip netns exec " + w1 + " " + kCli + " worker --connect tcp://10.213.2.1:" + std::to_string(port) + " > /dev/null 2>&1");
+    EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
+    EXPECT_EQ(c0.Wait(std::chrono::seconds(30)), 0);
+    EXPECT_EQ(c1.Wait(std::chrono::seconds(30)), 0);
+  }
+  cleanup();
+  ExpectCompleteRun(run, 2, 4);
+  fs::remove_all(run);
+}
+
+}  // namespace
+}  // namespace macmappo
