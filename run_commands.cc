@@ -10,6 +10,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -74,6 +75,7 @@ struct TrainFlags {
   std::string run_dir;
   std::string bind;
   bool resume = false;
+  bool dry_run = false;
   std::vector<std::string> overrides;
 };
 
@@ -161,6 +163,10 @@ int RunTrain(const TrainFlags& f) {
     kv = saved;
   }
   RunConfig rc = ParseRunConfig(kv);
+  if (f.dry_run) {
+    for (const auto& [k, v] : rc.resolved) std::printf("%s=%s\n", k.c_str(), v.c_str());
+    return 0;
+  }
   rc.server.run_dir = f.run_dir.empty() ? DefaultRunDir(rc) : f.run_dir;
   rc.server.resume = f.resume;
   rc.server.bind = f.bind.empty() ? FreeLoopbackAddress() : f.bind;
@@ -230,6 +236,7 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   train->add_option("--run-dir", tf->run_dir, "Run directory (default: runs/<scenario>_<mode>_<time>)");
   train->add_option("--bind", tf->bind, "Learner address (default: a free tcp://127.0.0.1 port)");
   train->add_flag("--resume", tf->resume, "Continue the run in --run-dir from its newest checkpoint");
+  train->add_flag("--dry-run", tf->dry_run, "Validate the configuration, print it resolved, and exit");
   train->add_option("overrides", tf->overrides,
                     "key=value settings: scenario, scenario parameters, macro, learner and runtime keys "
                     "(e.g. scenario=simple_spread N=3 mode=macro env_steps=2000000 lr=7e-4)");
@@ -238,9 +245,11 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   // learner
   auto lf = std::make_shared<LearnerFlags>();
   CLI::App* learner_cmd = app.add_subcommand("learner", "Run the learner alone; workers connect to --bind");
-  learner_cmd->add_option("--bind", lf->bind, "Address to bind (ports P, P+1, P+2)")->capture_default_str();
-  learner_cmd->add_option("--run-dir", lf->run_dir, "Run directory")->required();
-  learner_cmd->add_option("--config", lf->config, "key=value config file (see configs/)");
+  learner_cmd->add_option("--bind", lf->bind, "Address to bind (ports P, P+1, P+2)")
+      ->capture_default_str()
+      ->envname("MACMAPPO_BIND");
+  learner_cmd->add_option("--run-dir", lf->run_dir, "Run directory")->required()->envname("MACMAPPO_RUN_DIR");
+  learner_cmd->add_option("--config", lf->config, "key=value config file (see configs/)")->envname("MACMAPPO_CONFIG");
   learner_cmd->add_flag("--resume", lf->resume, "Continue from the newest checkpoint in --run-dir");
   learner_cmd->add_option("--expected-workers", lf->expected_workers,
                           "Workers that will join (splits evaluation episodes; 0: those registered)")
@@ -251,7 +260,9 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   // worker
   auto wf = std::make_shared<actor::WorkerProcessConfig>();
   CLI::App* worker = app.add_subcommand("worker", "Run one rollout worker; it takes its settings from the learner");
-  worker->add_option("--connect", wf->connect, "The learner's address")->capture_default_str();
+  worker->add_option("--connect", wf->connect, "The learner's address")
+      ->capture_default_str()
+      ->envname("MACMAPPO_LEARNER");
   worker->add_option("--worker-id", wf->worker_id, "Worker id (-1: assigned by the learner)")->capture_default_str();
   worker->add_option("--connect-deadline", wf->connect_deadline_s, "Give up after this many seconds without the learner")
       ->capture_default_str()

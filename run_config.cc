@@ -85,11 +85,7 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
   // resolved settings; the worker subset is scenario + params + macro + policy
   rc.worker = actor::env::ScenarioParamsToKeyValues(rc.scenario, rc.params);
   rc.worker["scenario"] = rc.scenario;
-  for (const auto& [k, v] : input) {
-    for (const std::string& m : actor::macro::MacroKeys()) {
-      if (k == m) rc.worker[k] = v;
-    }
-  }
+  for (const auto& [k, v] : actor::macro::MacroConfigToKeyValues(rc.macro)) rc.worker[k] = v;
   for (const auto& [k, v] : common::PolicyConfigToKeyValues(rc.learner.policy)) rc.worker[k] = v;
   rc.resolved = rc.worker;
   for (const auto& [k, v] : learner::LearnerConfigToKeyValues(rc.learner)) rc.resolved[k] = v;

@@ -38,7 +38,7 @@ struct PpoConfig {
 struct LearnerConfig {
   PpoConfig ppo;
   common::PolicyConfig policy;
-  int batch_size = 4000;            // update batch size in `batch_unit`s, >= 1
+  int batch_size = 3200;            // update batch size in `batch_unit`s, >= 1 (reference: 128 x 25)
   std::string batch_unit = "env_steps";  // "env_steps" or "transitions"
   int max_policy_lag = 4;           // drop transitions older than this many versions, >= 0
   uint64_t seed = 1;                // network init and minibatch shuffling

@@ -1,6 +1,7 @@
 #include "actor/macro/macro_config.h"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace macmappo::actor::macro {
@@ -23,6 +24,30 @@ const std::vector<std::string>& MacroKeys() {
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
       "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd"};
   return kKeys;
+}
+
+common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
+  const auto num = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%.17g", v);
+    return std::string(buf);
+  };
+  const auto b = [](bool x) { return std::string(x ? "true" : "false"); };
+  return {{"mode", c.primitive ? "primitive" : "macro"},
+          {"controller", ControllerName(c.controller)},
+          {"waypoint_mapping", c.waypoint_mapping == WaypointMapping::kAbsolute ? "absolute" : "relative"},
+          {"waypoint_scale", num(c.waypoint_scale)},
+          {"waypoint_radius", num(c.waypoint_radius)},
+          {"reach_tolerance", num(c.reach_tolerance)},
+          {"axis_tolerance", num(c.EffectiveAxisTolerance())},
+          {"max_macro_steps", std::to_string(c.max_macro_steps)},
+          {"comm_hold_steps", std::to_string(c.comm_hold_steps)},
+          {"macro_sync", c.sync ? "sync" : "async"},
+          {"gamma", num(c.gamma)},
+          {"collision_in_reward", b(c.collision_in_reward)},
+          {"reward_source", c.reward_source == RewardSource::kOwn ? "own" : "team"},
+          {"pd_kp", num(c.pd_kp)},
+          {"pd_kd", num(c.pd_kd)}};
 }
 
 double MacroConfig::EffectiveAxisTolerance() const {

@@ -53,6 +53,9 @@ struct MacroConfig {
 // them from `kv`. Throws std::invalid_argument naming the key on a bad value.
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);
 
+// The resolved config as key=value (every macro key).
+common::KeyValues MacroConfigToKeyValues(const MacroConfig& config);
+
 // The keys ApplyMacroOverrides understands.
 const std::vector<std::string>& MacroKeys();
 
