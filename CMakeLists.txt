@@ -39,7 +39,7 @@ add_subdirectory(bench)
 macmappo_add_library(run run_commands.cc run_config.cc)
 target_link_libraries(macmappo_run
   PUBLIC macmappo::actor_worker macmappo::actor_overrides macmappo::learner CLI11::CLI11
-  PRIVATE spdlog::spdlog)
+  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(macmappo macmappo_main.cc)
 macmappo_target_defaults(macmappo)

@@ -22,8 +22,8 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   int exit_code = 0;
   macmappo::actor::RegisterActorCommands(app, exit_code);
-  macmappo::RegisterRunCommands(app, exit_code);
   macmappo::bench::RegisterBenchCommands(app, exit_code);
+  macmappo::RegisterRunCommands(app, exit_code);
 
   try {
     app.parse(argc, argv);

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -18,6 +19,10 @@
 #include <memory>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "actor/worker/rollout_worker.h"
 #include "actor/worker/worker_process.h"
 #include "learner/checkpoint.h"
 #include "learner/server.h"
@@ -222,9 +227,124 @@ int RunLearner(const LearnerFlags& f) {
   return learner::RunLearnerServer(rc.task, rc.learner, rc.server, nullptr, &g_stop);
 }
 
+struct PipelineFlags {
+  int workers = 2;
+  double seconds = 5.0;
+  int runs = 3;
+  bool json = false;
+  std::string config;
+  std::vector<std::string> overrides;
+};
+
+double MedianOf(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  if (v.empty()) return 0.0;
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// `bench pipeline`: the in-process rollout loop (baseline), then learner + N worker processes with
+// learning off and on, each for --seconds, --runs times; medians.
+int RunPipelineBench(const PipelineFlags& f) {
+  RunConfig rc = ParseRunConfig(CollectKv(f.config, f.overrides));
+  torch::set_num_threads(1);
+  std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s;
+  for (int r = 0; r < f.runs; ++r) {
+    // baseline: env + batched inference in this process, no transport
+    {
+      actor::WorkerConfig wc;
+      wc.num_envs = rc.server.num_envs_per_worker;
+      actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
+      std::vector<actor::FinishedEpisode> eps;
+      const auto t0 = std::chrono::steady_clock::now();
+      double el = 0.0;
+      int64_t steps = 0;
+      while (el < f.seconds) {
+        eps.clear();
+        steps += w.Step(eps);
+        el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+      base.push_back(static_cast<double>(steps) / el);
+    }
+    for (bool learning : {false, true}) {
+      RunConfig c = rc;
+      const fs::path dir = fs::temp_directory_path() / ("macmappo_pipeline_" + std::to_string(::getpid()));
+      fs::remove_all(dir);
+      c.server.run_dir = dir.string();
+      c.server.bind = FreeLoopbackAddress();
+      c.server.learning = learning;
+      c.server.env_steps_budget = 0;
+      c.server.updates_budget = 0;
+      c.server.wall_clock_s = f.seconds + 1.5;  // workers take about a second to start
+      c.server.eval_every_episodes = 0;
+      c.server.drain_s = 2.0;
+      c.server.expected_workers = f.workers;
+      c.SetPacing(learning ? f.workers : 0);
+      std::unique_ptr<LocalWorkers> workers;
+      const auto tick = [&] {
+        if (!workers) workers = std::make_unique<LocalWorkers>(c.server.bind, f.workers);
+        workers->Reap(false);
+      };
+      learner::ServerResult res;
+      learner::RunLearnerServer(c.task, c.learner, c.server, tick, nullptr, &res);
+      workers.reset();
+      fs::remove_all(dir);
+      const double span = res.wall_s - std::max(0.0, res.first_data_s);
+      const double rate = span > 0 ? static_cast<double>(res.env_steps) / span : 0.0;
+      (learning ? on : off).push_back(rate);
+      if (learning) {
+        share.push_back(span > 0 ? res.update_s / span : 0.0);
+        fwd.push_back(res.forward_s / std::max(1e-9, res.update_s));
+        bwd.push_back(res.backward_s / std::max(1e-9, res.update_s));
+        opt.push_back(res.optimizer_s / std::max(1e-9, res.update_s));
+        asm_s.push_back(res.assembly_s / std::max(1e-9, res.update_s));
+      }
+    }
+  }
+  nlohmann::json j;
+  j["bench"] = "pipeline";
+  j["scenario"] = rc.scenario;
+  j["mode"] = rc.macro.primitive ? "primitive" : "macro";
+  j["workers"] = f.workers;
+  j["num_envs_per_worker"] = rc.server.num_envs_per_worker;
+  j["baseline_env_steps_per_second"] = MedianOf(base);
+  j["learning_off_env_steps_per_second"] = MedianOf(off);
+  j["learning_on_env_steps_per_second"] = MedianOf(on);
+  j["transport_efficiency"] = MedianOf(off) / (f.workers * MedianOf(base));
+  j["learner_update_share_of_wall"] = MedianOf(share);
+  j["update_time_split"] = {{"forward", MedianOf(fwd)}, {"backward", MedianOf(bwd)},
+                            {"optimizer", MedianOf(opt)}, {"batch_assembly", MedianOf(asm_s)}};
+  j["runs"] = {{"baseline", base}, {"learning_off", off}, {"learning_on", on}};
+  if (f.json) {
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("bench pipeline: %s %s, %d workers: baseline %.0f env steps/s (1 process), learning off "
+                "%.0f (%.0f%% of %dx baseline), learning on %.0f; learner busy %.0f%% of wall\n",
+                rc.scenario.c_str(), j["mode"].get<std::string>().c_str(), f.workers, MedianOf(base),
+                MedianOf(off), 100.0 * j["transport_efficiency"].get<double>(), f.workers, MedianOf(on),
+                100.0 * MedianOf(share));
+  }
+  return 0;
+}
+
 }  // namespace
 
 void RegisterRunCommands(CLI::App& app, int& exit_code) {
+  // bench pipeline (joins the `bench` command the bench library registered)
+  if (CLI::App* bench = app.get_subcommand("bench")) {
+    auto pf = std::make_shared<PipelineFlags>();
+    CLI::App* p = bench->add_subcommand(
+        "pipeline", "Env steps/s consumed by the learner from N worker processes, learning off and on");
+    p->add_option("--workers", pf->workers, "Worker processes")->capture_default_str()->check(CLI::Range(1, 256));
+    p->add_option("--seconds", pf->seconds, "Measuring time per phase and run [s]")
+        ->capture_default_str()
+        ->check(CLI::Range(0.5, 3600.0));
+    p->add_option("--runs", pf->runs, "Runs; medians are reported")->capture_default_str()->check(CLI::Range(1, 100));
+    p->add_option("--config", pf->config, "key=value config file");
+    p->add_flag("--json", pf->json, "Print one JSON object");
+    p->add_option("overrides", pf->overrides, "key=value settings (as for train)");
+    p->callback([pf, &exit_code] { exit_code = RunPipelineBench(*pf); });
+  }
+
   // train
   auto tf = std::make_shared<TrainFlags>();
   CLI::App* train = app.add_subcommand(

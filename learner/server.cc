@@ -79,7 +79,8 @@ std::string Fmt(double x) {
 
 int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                      const ServerConfig& sc, const std::function<void()>& on_tick,
-                     const std::atomic<bool>* stop) {
+                     const std::atomic<bool>* stop, ServerResult* result) {
+  ServerResult res;
   fs::create_directories(sc.run_dir);
   const fs::path ckpt_dir = fs::path(sc.run_dir) / "checkpoints";
   Learner learner(task, config);
@@ -135,7 +136,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   bool draining = false;
 
   const auto budget_reached = [&]() -> std::string {
-    if (sc.env_steps_budget > 0 && learner.counters().env_steps >= sc.env_steps_budget) return "env-steps budget";
+    if (sc.env_steps_budget > 0 && std::max(learner.counters().env_steps, res.env_steps) >= sc.env_steps_budget) {
+      return "env-steps budget";
+    }
     if (sc.updates_budget > 0 && learner.counters().updates >= sc.updates_budget) return "updates budget";
     if (sc.wall_clock_s > 0 && now_s() >= sc.wall_clock_s) return "wall-clock budget";
     if (stop != nullptr && stop->load()) return "interrupted";
@@ -236,6 +239,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         a.unused_at_stop += n;
         continue;
       }
+      if (res.first_data_s < 0) res.first_data_s = now_s();
+      res.env_steps += s.length;
+      if (!sc.learning) {
+        a.unused_at_stop += n;  // benchmark mode: received and discarded
+        continue;
+      }
       const int64_t stale_before = learner.counters().dropped_stale;
       try {
         const int acc = learner.AddEpisode(ep.transitions, s.length);
@@ -283,6 +292,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     const UpdateStats st = learner.Update();
     used += st.batch_transitions;
     const double update_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    ++res.updates;
+    res.update_s += update_s;
+    res.assembly_s += st.assembly_s;
+    res.forward_s += st.forward_s;
+    res.backward_s += st.backward_s;
+    res.optimizer_s += st.optimizer_s;
     if (next_eval_at >= 0 && learner.counters().episodes >= next_eval_at) {
       ++eval_round;
       next_eval_at += sc.eval_every_episodes;
@@ -330,6 +345,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
     }
   }
+
+  res.wall_s = now_s();
+  if (result != nullptr) *result = res;
 
   // stop: final checkpoint, tell the workers, collect their goodbyes for the accounting
   spdlog::info("learner: stopping ({}) at update {}, {} env steps", stop_reason, learner.counters().updates,

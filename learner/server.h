@@ -33,9 +33,20 @@ struct ServerConfig {
   double drain_s = 5.0;                      // at stop, wait this long for workers' goodbyes
   int expected_workers = 0;                  // for the evaluation split; 0: workers registered
   int64_t env_steps_per_version = 0;         // worker pacing (0: unpaced); see ConfigReply
+  bool learning = true;                      // false: receive and discard (pipeline benchmark)
   common::TransportConfig transport;
   common::KeyValues worker_config;           // what workers need: scenario, params, macro, policy
   common::KeyValues run_config;              // everything, saved with checkpoints
+};
+
+// What a run measured (for `macmappo bench pipeline`).
+struct ServerResult {
+  int64_t env_steps = 0;          // env steps of episodes received (learning on or off)
+  double first_data_s = -1.0;     // when the first episode arrived [s since start]
+  double wall_s = 0.0;            // until the stop [s]
+  int64_t updates = 0;
+  double update_s = 0.0;          // total time in updates [s]
+  double assembly_s = 0.0, forward_s = 0.0, backward_s = 0.0, optimizer_s = 0.0;
 };
 
 // Runs until a budget is reached or `stop` becomes true (then a final checkpoint is written).
@@ -44,6 +55,6 @@ struct ServerConfig {
 // unreadable checkpoint for --resume).
 int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                      const ServerConfig& server, const std::function<void()>& on_tick,
-                     const std::atomic<bool>* stop);
+                     const std::atomic<bool>* stop, ServerResult* result = nullptr);
 
 }  // namespace macmappo::learner
