@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -326,9 +327,117 @@ int RunPipelineBench(const PipelineFlags& f) {
   return 0;
 }
 
+struct EvalFlags {
+  std::string checkpoint;
+  int episodes = 100;
+  bool stochastic = false;
+  bool deterministic = false;
+  uint64_t seed = 2000000000ULL;
+  bool json = false;
+};
+
+std::pair<double, double> MeanStd(const std::vector<double>& v) {
+  double m = 0.0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  double s = 0.0;
+  for (double x : v) s += (x - m) * (x - m);
+  return {m, std::sqrt(s / static_cast<double>(v.size()))};
+}
+
+// `eval`: episodes with a saved policy; the scenario and settings come from the checkpoint.
+int RunEval(const EvalFlags& f) {
+  if (f.stochastic && f.deterministic) {
+    throw std::invalid_argument("--deterministic and --stochastic exclude each other");
+  }
+  const std::string ckpt = learner::ResolveCheckpoint(f.checkpoint);
+  const auto [task, lcfg] = learner::ReadCheckpointSetup(ckpt);
+  RunConfig rc = ParseRunConfig(learner::ReadCheckpointRunConfig(ckpt));
+  learner::LearnerConfig quiet = lcfg;
+  learner::Learner l(task, quiet);
+  l.LoadFrom(ckpt);
+  actor::WorkerConfig wc;
+  wc.num_envs = 1;
+  actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
+  w.LoadWeights(l.ExportWeights());
+  std::vector<actor::FinishedEpisode> eps;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  for (int e = 0; e < f.episodes; ++e) {
+    w.Evaluate(1, f.seed + static_cast<uint64_t>(e), eps, !f.stochastic);
+    if (tty) std::fprintf(stderr, "\reval: %d/%d episodes", e + 1, f.episodes);
+    else if ((e + 1) % 10 == 0 || e + 1 == f.episodes) spdlog::info("eval: {}/{} episodes", e + 1, f.episodes);
+  }
+  if (tty) std::fprintf(stderr, "\n");
+  std::vector<double> ret, train_ret, team, cost, coll, len, macros;
+  for (const auto& ep : eps) {
+    const auto& s = ep.stats;
+    double r = 0, tr = 0, c = 0, m = 0;
+    for (size_t i = 0; i < s.returns.size(); ++i) {
+      r += s.env_returns[i];
+      tr += s.returns[i];
+      c += s.costs[i];
+      m += s.macro_actions[i];
+    }
+    const double n = static_cast<double>(s.returns.size());
+    ret.push_back(r / n);
+    train_ret.push_back(tr / n);
+    team.push_back(s.team_return);
+    cost.push_back(c / n);
+    coll.push_back(static_cast<double>(s.collisions));
+    len.push_back(s.length);
+    macros.push_back(m);
+  }
+  nlohmann::json j;
+  j["checkpoint"] = ckpt;
+  j["scenario"] = rc.scenario;
+  j["mode"] = rc.macro.primitive ? "primitive" : "macro";
+  j["deterministic"] = !f.stochastic;
+  j["episodes"] = f.episodes;
+  j["seed"] = f.seed;
+  j["policy_version"] = l.counters().version;
+  j["env_steps_trained"] = l.counters().env_steps;
+  const auto put = [&](const char* name, const std::vector<double>& v) {
+    const auto [m, sd] = MeanStd(v);
+    j[std::string(name) + "_mean"] = m;
+    j[std::string(name) + "_std"] = sd;
+  };
+  put("return", ret);             // upstream per-agent rewards, mean over agents
+  put("train_return", train_ret); // what the macro layer trained on (collisions moved to cost)
+  put("team_return", team);
+  put("cost", cost);
+  put("collisions", coll);
+  put("length", len);
+  put("macro_actions", macros);
+  if (f.json) {
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("eval %s (%s, %s, %d episodes, version %lld):\n", ckpt.c_str(), rc.scenario.c_str(),
+                f.stochastic ? "stochastic" : "deterministic", f.episodes,
+                static_cast<long long>(l.counters().version));
+    for (const char* k : {"return", "train_return", "team_return", "cost", "collisions", "length", "macro_actions"}) {
+      std::printf("  %-14s %10.4f +- %.4f\n", k, j[std::string(k) + "_mean"].get<double>(),
+                  j[std::string(k) + "_std"].get<double>());
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 void RegisterRunCommands(CLI::App& app, int& exit_code) {
+  // eval
+  auto ef = std::make_shared<EvalFlags>();
+  CLI::App* eval = app.add_subcommand("eval", "Evaluate a saved policy (checkpoint or run directory)");
+  eval->add_option("--checkpoint", ef->checkpoint, "Checkpoint directory, or a run directory (its newest)")
+      ->required();
+  eval->add_option("--episodes", ef->episodes, "Episodes")->capture_default_str()->check(CLI::Range(1, 10000000));
+  eval->add_flag("--deterministic", ef->deterministic, "Means / argmax (the default)");
+  eval->add_flag("--stochastic", ef->stochastic, "Sample actions");
+  eval->add_option("--seed", ef->seed, "First evaluation seed (episode e uses seed + e; disjoint from training)")
+      ->capture_default_str();
+  eval->add_flag("--json", ef->json, "Print one JSON object");
+  eval->callback([ef, &exit_code] { exit_code = RunEval(*ef); });
+
   // bench pipeline (joins the `bench` command the bench library registered)
   if (CLI::App* bench = app.get_subcommand("bench")) {
     auto pf = std::make_shared<PipelineFlags>();

@@ -80,14 +80,15 @@ int64_t RolloutWorker::Step(std::vector<FinishedEpisode>& out) {
   return steps;
 }
 
-void RolloutWorker::Evaluate(int episodes, uint64_t eval_seed, std::vector<FinishedEpisode>& out) {
+void RolloutWorker::Evaluate(int episodes, uint64_t eval_seed, std::vector<FinishedEpisode>& out,
+                             bool deterministic) {
   macro::MacroEnv env(scenario_, params_, macro_, eval_seed, -1);
   std::vector<macro::MacroEnv*> ptrs{&env};
   std::vector<common::MacroTransition> running;
   int done = 0;
   common::TransitionBatch batch;
   while (done < episodes) {
-    Decide(ptrs, true);
+    Decide(ptrs, deterministic);
     batch.Clear();
     const macro::AdvanceResult r = env.Advance(batch);
     for (const common::MacroTransition& t : batch) running.push_back(t);

@@ -50,9 +50,11 @@ class RolloutWorker {
   // finished to `out`. Returns the primitive steps taken.
   int64_t Step(std::vector<FinishedEpisode>& out);
 
-  // Runs `episodes` deterministic evaluation episodes on a separate env (seeded `eval_seed`,
-  // disjoint from training seeds) and appends them to `out` flagged as evaluation.
-  void Evaluate(int episodes, uint64_t eval_seed, std::vector<FinishedEpisode>& out);
+  // Runs `episodes` evaluation episodes (deterministic: means / argmax, unless `deterministic`
+  // is false) on a separate env seeded `eval_seed` (keep it disjoint from training seeds) and
+  // appends them to `out` flagged as evaluation.
+  void Evaluate(int episodes, uint64_t eval_seed, std::vector<FinishedEpisode>& out,
+                bool deterministic = true);
 
  private:
   void Decide(std::vector<macro::MacroEnv*>& envs, bool deterministic);

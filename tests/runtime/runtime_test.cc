@@ -15,11 +15,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/codec.h"
+#include "common/transport.h"
+#include "proto/macmappo.pb.h"
 #include "tests/cli/cli_test_util.h"
 
 namespace macmappo {
 namespace {
 
+namespace v1 = ::macmappo::v1;
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -133,6 +137,62 @@ TEST(RuntimeTest, TrainRunsLearnerAndTwoWorkerProcessesOverLoopbackTcp) {
   EXPECT_NE(r.output.find("tcp://127.0.0.1:"), std::string::npos) << "loopback TCP";
   ExpectCompleteRun(run, 2, 4);
   EXPECT_TRUE(fs::exists(run / "config.txt"));
+  // the run directory evaluates through its newest checkpoint
+  const auto e = testing::RunCli("eval --checkpoint " + run.string() + " --episodes 3 --json");
+  ASSERT_EQ(e.exit_code, 0) << e.output;
+  // stdout holds the JSON line; logs (stderr, merged here) are separate lines
+  const size_t at = e.output.find("{\"");
+  ASSERT_NE(at, std::string::npos) << e.output;
+  const json ev = json::parse(e.output.substr(at, e.output.find('\n', at) - at));
+  EXPECT_EQ(ev.at("episodes"), 3);
+  EXPECT_EQ(ev.at("policy_version"), 4);
+  EXPECT_EQ(ev.at("length_mean").get<double>(), 25.0);
+  for (const char* k : {"return_mean", "team_return_mean", "cost_mean", "collisions_mean", "macro_actions_mean",
+                        "return_std"}) {
+    EXPECT_TRUE(ev.contains(k)) << k;
+  }
+  fs::remove_all(run);
+}
+
+TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
+  const fs::path run = TempDir("bad_run");
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(43000 + ::getpid() % 9000);
+  Child learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+                " --expected-workers 1 " + kSmallRun + " > /dev/null 2>&1");
+  common::WorkerTransport attacker(addr, common::TransportConfig{});
+  // a request that does not parse is answered with a refusal, not a crash
+  const auto reply = attacker.Request("\xff\x01garbage", std::chrono::milliseconds(10000));
+  ASSERT_TRUE(reply.has_value());
+  common::ReplyDecoded decoded;
+  ASSERT_EQ(common::DecodeReply(*reply, decoded), "");
+  ASSERT_TRUE(decoded.config);
+  EXPECT_FALSE(decoded.config->accepted);
+  EXPECT_NE(decoded.config->reason.find("bad request"), std::string::npos);
+  // garbage, a wrong schema version and a rollout from a worker that never said hello
+  common::RolloutMessage fake;
+  fake.worker_id = 77;
+  fake.episodes.resize(1);
+  fake.episodes[0].stats.length = 25;
+  fake.episodes[0].stats.returns.assign(3, 0.0);
+  fake.episodes[0].stats.env_returns.assign(3, 0.0);
+  fake.episodes[0].stats.costs.assign(3, 0.0);
+  fake.episodes[0].stats.macro_actions.assign(3, 0);
+  v1::WorkerMessage wrong_version;
+  wrong_version.set_schema_version(42);
+  wrong_version.mutable_heartbeat()->set_worker_id(0);
+  for (const std::string& bad : {std::string("not a protobuf \xff\xff\xff"), wrong_version.SerializeAsString(),
+                                 common::EncodeRollout(fake)}) {
+    ASSERT_TRUE(attacker.Send(bad));
+  }
+  // a real worker then finishes the run
+  Child w0(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
+  EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
+  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0);
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_EQ(acc.at("workers").at("-1").at("invalid_messages").get<int>(), 3);
+  EXPECT_EQ(acc.at("version").get<int>(), 4) << "training went on";
+  EXPECT_EQ(acc.at("workers").at("0").at("sent"), acc.at("workers").at("0").at("received"));
   fs::remove_all(run);
 }
 
