@@ -211,6 +211,7 @@ std::string EncodeGoodbye(const GoodbyeMessage& m) {
   w.mutable_goodbye()->set_versions_received(m.versions_received);
   w.mutable_goodbye()->set_last_version(m.last_version);
   w.mutable_goodbye()->set_dropped_buffer(m.dropped_buffer);
+  w.mutable_goodbye()->set_first_version(m.first_version);
   return Serialize(w);
 }
 
@@ -232,7 +233,7 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
   if (w.has_goodbye()) {
     const pb::Goodbye& g = w.goodbye();
     out.goodbye = GoodbyeMessage{g.worker_id(), g.sent_transitions_total(), g.versions_received(),
-                                 g.last_version(), g.dropped_buffer()};
+                                 g.last_version(), g.dropped_buffer(), g.first_version()};
     return "";
   }
   if (!w.has_rollout()) return "empty message";

@@ -42,6 +42,7 @@ struct GoodbyeMessage {
   int64_t versions_received = 0;
   int64_t last_version = 0;
   int64_t dropped_buffer = 0;
+  int64_t first_version = 0;
 };
 
 // One decoded worker message: exactly one of the three is set.

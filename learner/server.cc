@@ -36,6 +36,7 @@ struct WorkerAccount {
   bool said_goodbye = false;
   int64_t versions_received = 0;  // reported in the goodbye
   int64_t last_version = -1;
+  int64_t first_version = -1;
   int64_t dropped_buffer = 0;
   bool gone = false;
   Clock::time_point last_seen = Clock::now();
@@ -221,6 +222,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       a.said_goodbye = true;
       a.versions_received = msg.goodbye->versions_received;
       a.last_version = msg.goodbye->last_version;
+      a.first_version = msg.goodbye->first_version;
       a.dropped_buffer += msg.goodbye->dropped_buffer;
       return;
     }
@@ -385,7 +387,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                         {"dropped_incomplete", a.dropped_incomplete + incomplete},
                         {"invalid_messages", a.invalid_messages}, {"clean_exit", a.said_goodbye},
                         {"dropped_buffer", a.dropped_buffer},
-                        {"versions_received", a.versions_received}, {"last_version", a.last_version}};
+                        {"versions_received", a.versions_received}, {"first_version", a.first_version},
+                        {"last_version", a.last_version}};
     acc["workers"][std::to_string(id)] = j;
     total.sent += sent;
     total.unused_at_stop += a.unused_at_stop;

@@ -85,6 +85,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   }
   worker.LoadWeights(common::WeightsBlob::Parse(hreply->hello->weights.actor_blob));
   int64_t versions_received = 1;
+  const int64_t first_version = worker.policy_version();
   uint32_t eval_round = hreply->hello->weights.eval_round;
   uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
 
@@ -206,7 +207,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     }
   }
   flush(true);
-  transport.Send(common::EncodeGoodbye({wc.worker_id, sent_total, versions_received, worker.policy_version(), dropped_buffer}));
+  transport.Send(common::EncodeGoodbye(
+      {wc.worker_id, sent_total, versions_received, worker.policy_version(), dropped_buffer, first_version}));
   spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer",
                wc.worker_id, stop_reason, sent_total, dropped_buffer);
   return 0;

@@ -127,10 +127,11 @@ TEST(CodecTest, ControlMessagesRoundTrip) {
   ASSERT_EQ(DecodeWorkerMessage(EncodeHeartbeat({4, 12, 300, 9000}), nullptr, d), "");
   ASSERT_TRUE(d.heartbeat);
   EXPECT_EQ(d.heartbeat->env_steps_total, 9000);
-  ASSERT_EQ(DecodeWorkerMessage(EncodeGoodbye({4, 301, 13, 12, 5}), nullptr, d), "");
+  ASSERT_EQ(DecodeWorkerMessage(EncodeGoodbye({4, 301, 13, 12, 5, 2}), nullptr, d), "");
   ASSERT_TRUE(d.goodbye);
   EXPECT_EQ(d.goodbye->versions_received, 13);
   EXPECT_EQ(d.goodbye->dropped_buffer, 5);
+  EXPECT_EQ(d.goodbye->first_version, 2);
 
   HelloMessage h;
   h.worker_id = 2;

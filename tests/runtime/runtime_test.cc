@@ -123,8 +123,9 @@ void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
     ++workers;
     EXPECT_TRUE(w.at("clean_exit").get<bool>()) << "worker " << id;
     EXPECT_EQ(w.at("sent"), w.at("received")) << "worker " << id;
-    // joined at version 0 and applied every later version
-    EXPECT_EQ(w.at("versions_received").get<int>(), updates + 1) << "worker " << id;
+    // applied every version from the one it joined at
+    EXPECT_EQ(w.at("versions_received").get<int>(), updates + 1 - w.at("first_version").get<int>())
+        << "worker " << id;
     EXPECT_EQ(w.at("last_version").get<int>(), updates) << "worker " << id;
   }
   EXPECT_EQ(workers, n_workers);
