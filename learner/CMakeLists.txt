@@ -9,6 +9,7 @@ target_link_libraries(macmappo_learner_core PUBLIC macmappo::common)
 # macmappo::learner — the PPO update, checkpoints (LibTorch).
 macmappo_add_library(learner
   checkpoint.cc
+  event_writer.cc
   learner.cc
   ppo_loss.cc
   server.cc

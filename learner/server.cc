@@ -13,6 +13,7 @@
 
 #include "common/codec.h"
 #include "learner/checkpoint.h"
+#include "learner/event_writer.h"
 #include "learner/learner.h"
 
 namespace macmappo::learner {
@@ -107,6 +108,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "batch_env_steps,update_s,wall_s\n";
   }
 
+  EventWriter events(sc.run_dir);
   std::map<int, WorkerAccount> workers;
   int next_worker_id = 0;
   common::WeightsMessage current;
@@ -336,6 +338,29 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             << ',' << Fmt(st.lr) << ',' << st.batch_transitions << ',' << st.batch_env_steps << ','
             << Fmt(update_s) << ',' << Fmt(t) << '\n';
     metrics.flush();
+    // the same scalars for TensorBoard, x = env steps
+    const int64_t x = learner.counters().env_steps;
+    const auto scalar = [&](const char* tag, double v) {
+      if (!std::isnan(v)) events.AddScalar(tag, v, x);
+    };
+    scalar("train/return", Mean(ep_returns));
+    scalar("train/team_return", Mean(ep_team));
+    scalar("train/cost", Mean(ep_costs));
+    scalar("train/collisions", Mean(ep_collisions));
+    scalar("train/macro_actions_per_episode", Mean(ep_macros));
+    scalar("train/episode_length", Mean(ep_lengths));
+    scalar("eval/return", last_eval_return);
+    scalar("eval/team_return", last_eval_team);
+    scalar("loss/policy", st.policy_loss);
+    scalar("loss/value", st.value_loss);
+    scalar("loss/entropy", st.entropy);
+    scalar("loss/approx_kl", st.approx_kl);
+    scalar("loss/clip_fraction", st.clip_fraction);
+    scalar("loss/explained_variance", st.explained_variance);
+    scalar("perf/env_steps_per_second", r10);
+    scalar("perf/policy_lag_mean", st.policy_lag_mean);
+    scalar("perf/update_seconds", update_s);
+    events.Flush();
     ep_returns.clear();
     ep_team.clear();
     ep_costs.clear();

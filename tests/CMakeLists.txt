@@ -29,6 +29,7 @@ macmappo_add_test(learner_core_test
 macmappo_add_test(learner_test
   SOURCES
     common/nets/networks_test.cc
+    learner/event_writer_test.cc
     learner/learner_test.cc
     learner/learning_test.cc
   LIBS macmappo::learner macmappo::actor_worker

@@ -105,6 +105,13 @@ void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
     ckpt = ckpt || fs::exists(e.path() / "manifest.json");
   }
   EXPECT_TRUE(ckpt);
+  // TensorBoard events beside the metrics
+  bool events = false;
+  for (const auto& e : fs::directory_iterator(run)) {
+    events = events || (e.path().filename().string().rfind("events.out.tfevents.", 0) == 0 &&
+                        fs::file_size(e.path()) > 500);
+  }
+  EXPECT_TRUE(events);
   // accounting reconciles exactly
   std::ifstream a(run / "accounting.json");
   const json acc = json::parse(a);
