@@ -10,6 +10,7 @@
 
 #include "actor/cli/commands.h"
 #include "bench/commands.h"
+#include "plot_command.h"
 #include "run_commands.h"
 
 int main(int argc, char** argv) {
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   macmappo::actor::RegisterActorCommands(app, exit_code);
   macmappo::bench::RegisterBenchCommands(app, exit_code);
   macmappo::RegisterRunCommands(app, exit_code);
+  macmappo::RegisterPlotCommand(app, exit_code);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,51 @@
+// `macmappo plot` on small hand-made run directories.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "tests/cli/cli_test_util.h"
+
+namespace macmappo {
+namespace {
+
+namespace fs = std::filesystem;
+
+void FakeRun(const fs::path& dir, const std::string& mode, int seed, double slope) {
+  fs::create_directories(dir);
+  std::ofstream(dir / "config.txt") << "scenario=simple_spread\nmode=" << mode << "\nseed=" << seed << "\n";
+  std::ofstream m(dir / "metrics.csv");
+  m << "update,env_steps,train_return,eval_return\n";
+  for (int u = 1; u <= 20; ++u) {
+    m << u << ',' << u * 1000 + seed * 10 << ',' << -50 + slope * u + seed << ',' << (u % 5 == 0 ? "-30" : "") << '\n';
+  }
+}
+
+TEST(PlotCommandTest, DrawsOneBandPerConfigIntoAPng) {
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) GTEST_SKIP() << "gnuplot not installed";
+  const fs::path dir = fs::temp_directory_path() / ("plot_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  FakeRun(dir / "m1", "macro", 1, 2.0);
+  FakeRun(dir / "m2", "macro", 2, 2.0);
+  FakeRun(dir / "p1", "primitive", 1, 0.5);
+  const fs::path out = dir / "curves.png";
+  const auto r = testing::RunCli("plot " + (dir / "m1").string() + " " + (dir / "m2").string() + " " +
+                                 (dir / "p1").string() + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 curves from 3 runs"), std::string::npos) << r.output;
+  std::ifstream png(out, std::ios::binary);
+  char sig[8] = {};
+  png.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  EXPECT_GT(fs::file_size(out), 5000u);
+  // a missing metric names the columns
+  const auto bad = testing::RunCli("plot " + (dir / "m1").string() + " --out " + out.string() + " --metric nope");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.output.find("train_return"), std::string::npos) << bad.output;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace macmappo
