@@ -127,11 +127,15 @@ class LocalWorkers {
 
  private:
   void Start(int id) {
+    // the real path of this binary, so the workers show up as `macmappo` in ps / pkill
+    char self[4096] = {};
+    const ssize_t n = ::readlink("/proc/self/exe", self, sizeof(self) - 1);
+    const std::string exe = n > 0 ? std::string(self, static_cast<size_t>(n)) : "/proc/self/exe";
     const pid_t pid = ::fork();
     if (pid == 0) {
       const std::string wid = std::to_string(id);
-      execl("/proc/self/exe", "macmappo", "worker", "--connect", connect_.c_str(), "--worker-id",
-            wid.c_str(), static_cast<char*>(nullptr));
+      execl(exe.c_str(), "macmappo", "worker", "--connect", connect_.c_str(), "--worker-id", wid.c_str(),
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     if (pid < 0) throw std::runtime_error("fork failed for worker " + std::to_string(id));

@@ -180,7 +180,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     } else {
       r.accepted = true;
       WorkerAccount& a = workers[req.hello->worker_id];
-      // a restarted worker counts from 0 again: fold the old incarnation in
+      // a restarted worker counts from 0 again: fold the old incarnation in; what it reported
+      // as sent but never arrived died with it
+      if (!a.said_goodbye) a.dropped_incomplete += std::max<int64_t>(0, a.sent - a.received_inc);
       a.sent_before += a.sent;
       a.received_before += a.received_inc;
       a.sent = 0;

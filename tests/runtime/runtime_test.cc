@@ -77,6 +77,9 @@ class Child {
   pid_t pid_ = -1;
 };
 
+// Runs `cmd` through the shell; true on exit status 0.
+bool Sh(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
+
 // Checks the run directory of a finished run with `n_workers` clean workers.
 void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
   // metrics: one row per update
@@ -219,8 +222,56 @@ TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
   fs::remove(run.string() + ".learner.log");
 }
 
-// Runs `cmd` through the shell; true on exit status 0.
-bool Sh(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
+TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
+  const fs::path run = TempDir("kill_run");
+  // train runs with its output on a pipe; the test reacts to its progress lines
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(fds[1], 1);
+    ::dup2(fds[1], 2);
+    ::close(fds[0]);
+    const std::string dir = run.string();
+    execl(kCli.c_str(), "macmappo", "train", "--workers", "2", "--run-dir", dir.c_str(), "updates=30",
+          "batch_size=1000", "num_envs=4", "ppo_epochs=2", "eval_every_episodes=0", "env_steps=0",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ::close(fds[1]);
+  FILE* out = ::fdopen(fds[0], "r");
+  std::string log;
+  char line[4096];
+  bool killed = false;
+  while (std::fgets(line, sizeof(line), out) != nullptr) {
+    log += line;
+    if (!killed && std::string(line).find("update 2 |") != std::string::npos) {
+      // SIGKILL the oldest worker process of this train
+      killed = Sh("pkill -KILL -o -P " + std::to_string(pid) + " macmappo");
+    }
+  }
+  std::fclose(out);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(killed) << log;
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  EXPECT_NE(log.find("restarting"), std::string::npos) << log;
+  EXPECT_NE(log.find("1 worker restarts"), std::string::npos) << log;
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_EQ(acc.at("version").get<int>(), 30) << "training went on to its budget";
+  // the restarted worker joined again and contributed
+  size_t joins = 0;
+  for (size_t at = log.find(" joined ("); at != std::string::npos; at = log.find(" joined (", at + 1)) ++joins;
+  EXPECT_EQ(joins, 3u) << log;
+  const json& t = acc.at("total");
+  EXPECT_EQ(t.at("received").get<int64_t>(),
+            t.at("accepted").get<int64_t>() + t.at("dropped_stale").get<int64_t>() +
+                t.at("dropped_invalid").get<int64_t>() + t.at("unused_at_stop").get<int64_t>());
+  EXPECT_EQ(t.at("sent").get<int64_t>(), t.at("received").get<int64_t>() + t.at("dropped_incomplete").get<int64_t>());
+  fs::remove_all(run);
+}
+
 
 TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
   if (::geteuid() != 0 || !Sh("command -v ip > /dev/null 2>&1") || !Sh("ip netns list > /dev/null 2>&1")) {
