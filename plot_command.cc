@@ -120,7 +120,7 @@ int RunPlot(const PlotFlags& f) {
   const fs::path tmp = fs::temp_directory_path() / ("macmappo_plot_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
   std::ostringstream script;
-  script << "set terminal pngcairo size 1000,600 enhanced font 'sans,11'\n"
+  script << "set terminal pngcairo size 1000,600 noenhanced font 'sans,11'\n"
          << "set output '" << f.out << "'\n"
          << "set datafile separator ','\nset key left top\nset grid\n"
          << "set xlabel '" << f.x << "'\nset ylabel '" << f.metric << "'\n"

@@ -500,6 +500,10 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   worker->add_option("--connect-deadline", wf->connect_deadline_s, "Give up after this many seconds without the learner")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 1e6));
+  worker->add_option("--learner-timeout", wf->learner_timeout_s,
+                     "Register again after this many seconds without a broadcast from the learner")
+      ->capture_default_str()
+      ->check(CLI::Range(0.5, 1e6));
   worker->add_option("--flush-transitions", wf->flush_transitions, "Push a batch at this many pending transitions")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000000));

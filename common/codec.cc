@@ -315,6 +315,7 @@ std::string EncodeConfigReply(const ConfigReplyMessage& m) {
   c->set_num_envs(m.num_envs);
   c->set_base_seed(m.base_seed);
   c->set_env_steps_per_version(m.env_steps_per_version);
+  c->set_learner_id(m.learner_id);
   return Serialize(r);
 }
 
@@ -374,6 +375,7 @@ std::string DecodeReply(std::string_view bytes, ReplyDecoded& out) {
     c.num_envs = r.config().num_envs();
     c.base_seed = r.config().base_seed();
     c.env_steps_per_version = r.config().env_steps_per_version();
+    c.learner_id = r.config().learner_id();
     out.config = std::move(c);
     return "";
   }
@@ -396,6 +398,14 @@ std::string EncodeStopBroadcast(const std::string& reason) {
   return Serialize(b);
 }
 
+std::string EncodeLearnerHeartbeat(const LearnerHeartbeatMessage& m) {
+  pb::LearnerBroadcast b;
+  b.set_schema_version(kSchemaVersion);
+  b.mutable_heartbeat()->set_learner_id(m.learner_id);
+  b.mutable_heartbeat()->set_version(m.version);
+  return Serialize(b);
+}
+
 std::string DecodeBroadcast(std::string_view bytes, BroadcastDecoded& out) {
   out = BroadcastDecoded{};
   pb::LearnerBroadcast b;
@@ -407,6 +417,10 @@ std::string DecodeBroadcast(std::string_view bytes, BroadcastDecoded& out) {
   }
   if (b.has_stop()) {
     out.stop_reason = b.stop().reason();
+    return "";
+  }
+  if (b.has_heartbeat()) {
+    out.heartbeat = LearnerHeartbeatMessage{b.heartbeat().learner_id(), b.heartbeat().version()};
     return "";
   }
   return "empty broadcast";

@@ -78,6 +78,7 @@ struct ConfigReplyMessage {
   int32_t num_envs = 0;
   uint64_t base_seed = 0;
   int64_t env_steps_per_version = 0;
+  uint64_t learner_id = 0;
 };
 
 struct HelloMessage {
@@ -122,13 +123,20 @@ std::string DecodeReply(std::string_view bytes, ReplyDecoded& out);
 
 // --- learner -> workers (PUB) ---
 
+struct LearnerHeartbeatMessage {
+  uint64_t learner_id = 0;
+  int64_t version = 0;
+};
+
 struct BroadcastDecoded {
   std::optional<WeightsMessage> weights;
   std::optional<std::string> stop_reason;
+  std::optional<LearnerHeartbeatMessage> heartbeat;
 };
 
 std::string EncodeWeightsBroadcast(const WeightsMessage& m);
 std::string EncodeStopBroadcast(const std::string& reason);
+std::string EncodeLearnerHeartbeat(const LearnerHeartbeatMessage& m);
 std::string DecodeBroadcast(std::string_view bytes, BroadcastDecoded& out);
 
 }  // namespace macmappo::common

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
@@ -110,6 +111,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
 
   EventWriter events(sc.run_dir);
   std::map<int, WorkerAccount> workers;
+  // a random id per process start, so workers notice a restarted learner and register again
+  const uint64_t learner_id = std::random_device{}() * 4294967296ULL + std::random_device{}();
+  Clock::time_point last_heartbeat{};
   int next_worker_id = 0;
   common::WeightsMessage current;
   uint32_t eval_round = 0;
@@ -168,6 +172,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         r.num_envs = sc.num_envs_per_worker;
         r.base_seed = sc.base_seed;
         r.env_steps_per_version = sc.env_steps_per_version;
+        r.learner_id = learner_id;
       }
       transport.Reply(common::EncodeConfigReply(r));
       return;
@@ -280,6 +285,10 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     if (in.kind == common::LearnerTransport::Kind::kRequest) handle_request(in.bytes);
     if (in.kind == common::LearnerTransport::Kind::kWorker) handle_worker(in.bytes);
 
+    if (Clock::now() - last_heartbeat >= std::chrono::seconds(1)) {
+      transport.Publish("h", common::EncodeLearnerHeartbeat({learner_id, learner.counters().version}));
+      last_heartbeat = Clock::now();
+    }
     if (Clock::now() - last_tick >= std::chrono::milliseconds(100)) {
       last_tick = Clock::now();
       if (on_tick) on_tick();

@@ -86,6 +86,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   worker.LoadWeights(common::WeightsBlob::Parse(hreply->hello->weights.actor_blob));
   int64_t versions_received = 1;
   const int64_t first_version = worker.policy_version();
+  uint64_t learner_id = run.learner_id;
+  Clock::time_point last_broadcast = Clock::now();
   uint32_t eval_round = hreply->hello->weights.eval_round;
   uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
 
@@ -95,6 +97,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   Clock::time_point first_pending{}, last_heartbeat = Clock::now();
   std::vector<FinishedEpisode> finished;
   bool stopping = false;
+  bool need_register = false;
   int64_t steps_at_version = 0;   // finished_steps when the current version arrived
   int64_t finished_steps = 0;     // env steps of finished training episodes
   Clock::time_point paused_since{};
@@ -132,6 +135,11 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       if (!b) break;
       common::BroadcastDecoded msg;
       if (!common::DecodeBroadcast(*b, msg).empty()) continue;
+      last_broadcast = Clock::now();
+      if (msg.heartbeat && msg.heartbeat->learner_id != learner_id) {
+        need_register = true;  // a different learner process answers at this address now
+        continue;
+      }
       if (msg.stop_reason) {
         stopping = true;
         stop_reason = *msg.stop_reason;
@@ -159,6 +167,36 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       }
     }
     if (stopping) break;
+
+    // a restarted learner (new id) or a silent one: register again, keeping envs and buffer
+    if (need_register || Clock::now() - last_broadcast > std::chrono::duration<double>(cfg.learner_timeout_s)) {
+      spdlog::warn("worker {}: {}; registering again", wc.worker_id,
+                   need_register ? "the learner restarted" : "no word from the learner");
+      const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                            std::chrono::duration<double>(cfg.connect_deadline_s));
+      const auto c2 = AskLearner(transport, common::EncodeConfigRequest({common::kBuildVersion, wc.worker_id}), until, stop);
+      const auto h2 = c2 && c2->config && c2->config->accepted
+                          ? AskLearner(transport, common::EncodeHello(hello), until, stop)
+                          : std::nullopt;
+      if (!h2 || !h2->hello || !h2->hello->accepted) {
+        if (stop && stop->load()) break;
+        spdlog::error("worker {}: the learner at {} is gone (no answer within {:.0f} s); exiting",
+                      wc.worker_id, cfg.connect, cfg.connect_deadline_s);
+        return 1;
+      }
+      learner_id = c2->config->learner_id;
+      worker.LoadWeights(common::WeightsBlob::Parse(h2->hello->weights.actor_blob));
+      ++versions_received;
+      eval_round = h2->hello->weights.eval_round;
+      steps_at_version = finished_steps;
+      paused_since = Clock::time_point{};
+      // the new learner accounts from zero
+      sent_total = 0;
+      batch_seq = 0;
+      last_broadcast = Clock::now();
+      need_register = false;
+      spdlog::info("worker {}: registered again at version {}", wc.worker_id, worker.policy_version());
+    }
 
     // on-policy pacing: after env_steps_per_version steps of finished episodes on one version,
     // wait for the next

@@ -1,7 +1,9 @@
 // `macmappo worker`: one rollout-worker process. It asks the learner at `connect` for the run's
 // settings, builds its envs, says hello with its spec (the learner checks it), receives the
 // current weights at once, then steps episodes, pushes them in batches and applies every new
-// weights version between steps. It stops on the learner's stop broadcast.
+// weights version between steps. When the learner restarts (a new learner id in its heartbeat)
+// or falls silent, the worker registers again by itself and goes on; it stops on the learner's
+// stop broadcast, or exits with an error when no learner answers within connect_deadline_s.
 #pragma once
 
 #include <atomic>
@@ -20,6 +22,8 @@ struct WorkerProcessConfig {
   int flush_ms = 200;                 // ... or this long after the first pending episode
   int64_t max_pending_transitions = 200000;  // bounded outgoing buffer; beyond it, drop + count
   double heartbeat_s = 1.0;           // heartbeat period
+  double learner_timeout_s = 10.0;    // no broadcast (the learner sends one a second) this long:
+                                      // register again, retrying until connect_deadline_s
   common::TransportConfig transport;
 };
 

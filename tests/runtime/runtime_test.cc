@@ -77,6 +77,60 @@ class Child {
   pid_t pid_ = -1;
 };
 
+// A child `sh -c command` whose stdout and stderr come back on a pipe, line by line.
+class PipedChild {
+ public:
+  explicit PipedChild(const std::string& command) {
+    int fds[2];
+    if (::pipe(fds) != 0) return;
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::setpgid(0, 0);
+      ::dup2(fds[1], 1);
+      ::dup2(fds[1], 2);
+      ::close(fds[0]);
+      execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    ::close(fds[1]);
+    out_ = ::fdopen(fds[0], "r");
+  }
+  ~PipedChild() {
+    Kill(SIGKILL);
+    if (out_ != nullptr) std::fclose(out_);
+  }
+  // Reads lines until one contains `needle` (true) or the output ends (false).
+  bool ReadUntil(const std::string& needle) {
+    char line[4096];
+    while (out_ != nullptr && std::fgets(line, sizeof(line), out_) != nullptr) {
+      log_ += line;
+      if (std::string(line).find(needle) != std::string::npos) return true;
+    }
+    return false;
+  }
+  void Kill(int sig) {
+    if (pid_ > 0) {
+      ::kill(-pid_, sig);
+      ::waitpid(pid_, nullptr, 0);
+      pid_ = -1;
+    }
+  }
+  // Reads to the end and returns the exit code (-1 when killed by a signal).
+  int Finish() {
+    ReadUntil("\x01never\x01");
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  const std::string& log() const { return log_; }
+
+ private:
+  pid_t pid_ = -1;
+  FILE* out_ = nullptr;
+  std::string log_;
+};
+
 // Runs `cmd` through the shell; true on exit status 0.
 bool Sh(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
 
@@ -220,6 +274,39 @@ TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
   ExpectCompleteRun(run, 2, 4);
   fs::remove_all(run);
   fs::remove(run.string() + ".learner.log");
+}
+
+TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
+  const fs::path run = TempDir("resume_run");
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(44000 + ::getpid() % 9000);
+  const std::string learner_cmd = kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+                                  " --expected-workers 2 updates=12 checkpoint_every=2 batch_size=1000 num_envs=4 "
+                                  "ppo_epochs=2 eval_every_episodes=0 env_steps=0";
+  PipedChild first(learner_cmd);
+  Child w0(kCli + " worker --connect " + addr + " --learner-timeout 3 > /dev/null 2>&1");
+  Child w1(kCli + " worker --connect " + addr + " --learner-timeout 3 > /dev/null 2>&1");
+  ASSERT_TRUE(first.ReadUntil("update 5 |")) << first.log();
+  first.Kill(SIGKILL);
+  // a restart from the newest complete checkpoint; the running workers find it by themselves
+  PipedChild second(learner_cmd + " --resume");
+  EXPECT_EQ(second.Finish(), 0) << second.log();
+  EXPECT_NE(second.log().find("resumed from"), std::string::npos) << second.log();
+  // the newest complete checkpoint at the kill was update 4 (or 6/8, had it run on a moment)
+  const size_t at = second.log().find("(update ");
+  ASSERT_NE(at, std::string::npos) << second.log();
+  const int resumed_at = std::atoi(second.log().c_str() + at + 8);
+  EXPECT_GE(resumed_at, 4) << "restored counters: " << second.log();
+  EXPECT_EQ(resumed_at % 2, 0) << "checkpoints every 2 updates";
+  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(w1.Wait(std::chrono::seconds(30)), 0);
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_EQ(acc.at("updates").get<int>(), 12) << "training went on to its budget";
+  EXPECT_EQ(acc.at("version").get<int>(), 12);
+  int joined = 0;
+  for (const auto& [id, w] : acc.at("workers").items()) joined += id != "-1" && w.at("received").get<int64_t>() > 0;
+  EXPECT_EQ(joined, 2) << "both workers contributed to the resumed learner";
+  fs::remove_all(run);
 }
 
 TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
