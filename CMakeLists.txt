@@ -36,7 +36,7 @@ add_subdirectory(bench)
 
 # the single CLI: git-style subcommands registered by each library
 # the composition root: the one place that sees actor and learner settings together
-macmappo_add_library(run plot_command.cc run_commands.cc run_config.cc)
+macmappo_add_library(run plot_command.cc render_command.cc run_commands.cc run_config.cc)
 target_link_libraries(macmappo_run
   PUBLIC macmappo::actor_worker macmappo::actor_overrides macmappo::learner CLI11::CLI11
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)

@@ -11,6 +11,7 @@
 #include "actor/cli/commands.h"
 #include "bench/commands.h"
 #include "plot_command.h"
+#include "render_command.h"
 #include "run_commands.h"
 
 int main(int argc, char** argv) {
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   macmappo::bench::RegisterBenchCommands(app, exit_code);
   macmappo::RegisterRunCommands(app, exit_code);
   macmappo::RegisterPlotCommand(app, exit_code);
+  macmappo::RegisterRenderCommand(app, exit_code);
 
   try {
     app.parse(argc, argv);

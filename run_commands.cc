@@ -269,6 +269,7 @@ int RunPipelineBench(const PipelineFlags& f) {
         el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       }
       base.push_back(static_cast<double>(steps) / el);
+      spdlog::info("bench pipeline: run {}/{}, baseline: {:.0f} env steps/s", r + 1, f.runs, base.back());
     }
     for (bool learning : {false, true}) {
       RunConfig c = rc;
@@ -296,6 +297,7 @@ int RunPipelineBench(const PipelineFlags& f) {
       const double span = res.wall_s - std::max(0.0, res.first_data_s);
       const double rate = span > 0 ? static_cast<double>(res.env_steps) / span : 0.0;
       (learning ? on : off).push_back(rate);
+      spdlog::info("bench pipeline: run {}/{}, learning {}: {:.0f} env steps/s", r + 1, f.runs, learning ? "on" : "off", rate);
       if (learning) {
         share.push_back(span > 0 ? res.update_s / span : 0.0);
         fwd.push_back(res.forward_s / std::max(1e-9, res.update_s));

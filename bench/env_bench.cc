@@ -4,6 +4,8 @@
 #include <chrono>
 #include <random>
 
+#include <spdlog/spdlog.h>
+
 #include "actor/env/vec_env.h"
 
 namespace macmappo::bench {
@@ -58,6 +60,7 @@ EnvBenchResult RunEnvBench(const EnvBenchConfig& config) {
       elapsed = std::chrono::duration<double>(Clock::now() - start).count();
     }
     result.runs_steps_per_second.push_back(static_cast<double>(steps) / elapsed);
+    spdlog::info("bench env: run {}/{}: {:.0f} env steps/s", r + 1, config.runs, result.runs_steps_per_second.back());
     result.total_steps += steps;
   }
   result.episodes = vec.episodes_completed() - episodes_before;

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <random>
 
+#include <spdlog/spdlog.h>
+
 #include "actor/macro/macro_env.h"
 #include "bench/env_bench.h"
 
@@ -69,6 +71,7 @@ MacroBenchResult RunMacroBench(const MacroBenchConfig& config) {
       elapsed = std::chrono::duration<double>(Clock::now() - start).count();
     }
     result.macro_runs.push_back(static_cast<double>(steps) / elapsed);
+    spdlog::info("bench macro: wrapper run {}/{}: {:.0f} env steps/s", r + 1, config.runs, result.macro_runs.back());
     dec_runs.push_back(static_cast<double>(decisions) / elapsed);
     tr_runs.push_back(static_cast<double>(transitions) / elapsed);
   }

@@ -11,6 +11,7 @@ macmappo_add_test(cli_test
     cli/env_commands_test.cc
     cli/macro_commands_test.cc
     cli/plot_command_test.cc
+    cli/render_command_test.cc
     cli/run_commands_test.cc
   LIBS nlohmann_json::nlohmann_json
   LABELS cli)

@@ -401,6 +401,17 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
   }
 }
 
+std::optional<env::Vec2> MacroEnv::target(int agent) const {
+  const AgentMacro& m = agents_.at(agent);
+  if (config_.primitive || !m.moves || m.deciding) return std::nullopt;
+  return m.target;
+}
+
+int MacroEnv::comm_symbol(int agent) const {
+  const AgentMacro& m = agents_.at(agent);
+  return config_.primitive || !m.speaks ? -1 : m.symbol;
+}
+
 void MacroEnv::set_step_observer(std::function<void(const StepRecord&)> observer) {
   observer_ = std::move(observer);
 }

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -99,6 +100,12 @@ class MacroEnv {
   // totals (last_episode()) and resets. Throws std::logic_error when a deciding agent has no
   // action.
   AdvanceResult Advance(common::TransitionBatch& out);
+
+  // Agent `agent`'s current waypoint [world units]; nullopt for agents that do not move, in
+  // primitive mode, or while it is deciding.
+  std::optional<env::Vec2> target(int agent) const;
+  // Agent `agent`'s held comm symbol, or -1 when it does not speak (or in primitive mode).
+  int comm_symbol(int agent) const;
 
   // Totals of the most recently finished episode.
   const EpisodeStats& last_episode() const { return last_episode_; }
