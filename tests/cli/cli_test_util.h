@@ -26,4 +26,14 @@ inline CliResult RunCli(const std::string& args) {
   return r;
 }
 
+// The first line of `output` that starts with '{' (a command's JSON result; logs go to stderr,
+// which RunCli merges), or "" when there is none.
+inline std::string JsonLine(const std::string& output) {
+  size_t at = output.rfind("\n{", std::string::npos);
+  at = output.rfind('{', 0) == 0 ? 0 : (at == std::string::npos ? at : at + 1);
+  if (at == std::string::npos) return "";
+  const size_t end = output.find('\n', at);
+  return output.substr(at, end == std::string::npos ? std::string::npos : end - at);
+}
+
 }  // namespace macmappo::testing

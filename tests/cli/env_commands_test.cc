@@ -47,7 +47,7 @@ TEST(MpeCheckCommandTest, MissingDirectoryIsABadUsageError) {
 TEST(BenchEnvCommandTest, PrintsJsonWithTheDocumentedFields) {
   const auto r = RunCli("bench env --scenario simple_tag --num-envs 4 --seconds 0.05 --runs 1 --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto j = nlohmann::json::parse(r.output);
+  const auto j = nlohmann::json::parse(testing::JsonLine(r.output));
   EXPECT_EQ(j.at("scenario"), "simple_tag");
   EXPECT_EQ(j.at("num_envs"), 4);
   EXPECT_GT(j.at("steps_per_second").get<double>(), 0.0);

@@ -69,7 +69,7 @@ TEST(RolloutCommandTest, BadOverridesNameTheKey) {
 TEST(BenchMacroCommandTest, ReportsBothSidesInOneRun) {
   const auto r = RunCli("bench macro --num-envs 4 --seconds 0.05 --runs 1 --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const json j = json::parse(r.output);
+  const json j = json::parse(testing::JsonLine(r.output));
   EXPECT_GT(j.at("env_steps_per_second").get<double>(), 0.0);
   EXPECT_GT(j.at("macro_env_steps_per_second").get<double>(), 0.0);
   EXPECT_GT(j.at("decisions_per_second").get<double>(), 0.0);
