@@ -116,10 +116,7 @@ json RecordEpisode(const RenderFlags& f) {
         bank->Act(bank->role_of(i), o, who, !f.stochastic, actions, logp);
         a = actions;
       } else {
-        for (const auto& h : env.task().agents[i].heads) {
-          if (h.kind == common::HeadKind::kCategorical) a.push_back(static_cast<float>(rng() % h.size));
-          else for (int d = 0; d < h.size; ++d) a.push_back(std::uniform_real_distribution<float>(h.meaning == "box" ? 0.f : -1.f, 1.f)(rng));
-        }
+        a = actor::macro::RandomAction(env.task().agents[i], rng);
       }
       env.SetAction(i, a);
     }

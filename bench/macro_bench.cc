@@ -37,11 +37,7 @@ MacroBenchResult RunMacroBench(const MacroBenchConfig& config) {
   std::vector<std::vector<std::vector<float>>> table(task.num_agents());
   for (int i = 0; i < task.num_agents(); ++i) {
     for (int t = 0; t < kTable; ++t) {
-      std::vector<float> a;
-      for (const common::ActionHead& h : task.agents[i].heads) {
-        if (h.kind == common::HeadKind::kCategorical) a.push_back(static_cast<float>(rng() % h.size));
-        else for (int d = 0; d < h.size; ++d) a.push_back(std::uniform_real_distribution<float>(-1, 1)(rng));
-      }
+      std::vector<float> a = actor::macro::RandomAction(task.agents[i], rng);
       table[i].push_back(std::move(a));
     }
   }

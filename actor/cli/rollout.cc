@@ -45,23 +45,9 @@ int RunRollout(const RolloutFlags& f) {
     dump << j.dump() << '\n';
   });
   common::TransitionBatch batch;
-  std::vector<float> action;
   int done = 0;
   while (done < f.episodes) {
-    for (int i : env.deciding()) {
-      action.clear();
-      for (const common::ActionHead& h : env.task().agents[i].heads) {
-        if (h.kind == common::HeadKind::kCategorical) {
-          action.push_back(static_cast<float>(rng() % static_cast<uint64_t>(h.size)));
-        } else {
-          const float lo = h.meaning == "box" ? 0.0f : -1.0f;
-          for (int d = 0; d < h.size; ++d) {
-            action.push_back(std::uniform_real_distribution<float>(lo, 1.0f)(rng));
-          }
-        }
-      }
-      env.SetAction(i, action);
-    }
+    for (int i : env.deciding()) env.SetAction(i, macro::RandomAction(env.task().agents[i], rng));
     batch.Clear();
     const macro::AdvanceResult r = env.Advance(batch);
     if (dump.is_open()) {

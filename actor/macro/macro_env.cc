@@ -36,6 +36,19 @@ struct MacroEnv::AgentMacro {
   double gamma_pow = 1.0, reward = 0.0, reward_u = 0.0, cost = 0.0, cost_u = 0.0;
 };
 
+std::vector<float> RandomAction(const common::AgentTaskSpec& agent, std::mt19937_64& rng) {
+  std::vector<float> a;
+  for (const ActionHead& h : agent.heads) {
+    if (h.kind == HeadKind::kCategorical) {
+      a.push_back(static_cast<float>(rng() % static_cast<uint64_t>(h.size)));
+      continue;
+    }
+    std::uniform_real_distribution<float> u(h.meaning == "box" ? 0.0f : -1.0f, 1.0f);
+    for (int d = 0; d < h.size; ++d) a.push_back(u(rng));
+  }
+  return a;
+}
+
 common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& config) {
   common::TaskSpec t;
   t.scenario = spec.scenario;

@@ -21,6 +21,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <random>
 #include <span>
 #include <string>
 #include <vector>
@@ -50,6 +51,10 @@ struct AdvanceResult {
   int primitive_steps = 0;    // world steps taken
   bool episode_ended = false; // an episode ended (and the env was reset)
 };
+
+// A uniformly random action for `agent`'s heads: Gaussian values in [-1, 1] (a `box` head in
+// [0, 1]), categorical indices uniform over their choices. For random policies and benches.
+std::vector<float> RandomAction(const common::AgentTaskSpec& agent, std::mt19937_64& rng);
 
 // The action layout of every agent for `spec` under `config` (macro or primitive heads).
 common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& config);
