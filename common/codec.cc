@@ -129,6 +129,7 @@ std::string DecodeTransition(const pb::Transition& p, const TaskSpec* spec, Macr
   if (!(e = GetF32(p.obs(), a.obs_dim, "obs", t.obs)).empty()) return e;
   if (!(e = GetF32(p.state(), spec->state_dim, "state", t.state)).empty()) return e;
   if (!(e = GetF32(p.action(), a.action_dim(), "action", t.action)).empty()) return e;
+  if (p.next_from_successor()) return "";  // filled from the successor after the episode decodes
   if (!(e = GetF32(p.next_obs(), a.obs_dim, "next_obs", t.next_obs)).empty()) return e;
   if (!(e = GetF32(p.next_state(), spec->state_dim, "next_state", t.next_state)).empty()) return e;
   return "";
@@ -155,7 +156,20 @@ std::string EncodeRollout(const RolloutMessage& m) {
     pb::Episode* pe = b->add_episodes();
     pe->set_env_id(ep.stats.env_id);
     pe->set_episode_id(ep.stats.episode_id);
-    for (const MacroTransition& t : ep.transitions) {
+    // each agent's successor within the episode: its next obs / state need not travel twice
+    std::vector<const MacroTransition*> successor(ep.transitions.size(), nullptr);
+    for (size_t a = 0; a < ep.transitions.size(); ++a) {
+      for (size_t b = 0; b < ep.transitions.size(); ++b) {
+        const MacroTransition& x = ep.transitions[a];
+        const MacroTransition& y = ep.transitions[b];
+        if (y.agent == x.agent && y.seq == x.seq + 1) {
+          if (y.obs == x.next_obs && y.state == x.next_state) successor[a] = &y;
+          break;
+        }
+      }
+    }
+    for (size_t k = 0; k < ep.transitions.size(); ++k) {
+      const MacroTransition& t = ep.transitions[k];
       pb::Transition* pt = pe->add_transitions();
       pt->set_agent(t.agent);
       pt->set_seq(t.seq);
@@ -174,8 +188,12 @@ std::string EncodeRollout(const RolloutMessage& m) {
       pt->set_terminated(t.terminated);
       pt->set_truncated(t.truncated);
       pt->set_reason(ToProto(t.reason));
-      PutF32(t.next_obs, pt->mutable_next_obs());
-      PutF32(t.next_state, pt->mutable_next_state());
+      if (successor[k] != nullptr) {
+        pt->set_next_from_successor(true);
+      } else {
+        PutF32(t.next_obs, pt->mutable_next_obs());
+        PutF32(t.next_state, pt->mutable_next_state());
+      }
     }
     pb::EpisodeStats* s = pe->mutable_stats();
     s->set_length(ep.stats.length);
@@ -277,6 +295,18 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
       t.env_id = ep.stats.env_id;
       t.episode_id = ep.stats.episode_id;
       if (std::string e = DecodeTransition(pe.transitions(k), spec, t); !e.empty()) return e;
+    }
+    // next obs / state that travelled only once, as the successor's obs / state
+    for (int k = 0; k < pe.transitions_size(); ++k) {
+      if (!pe.transitions(k).next_from_successor()) continue;
+      MacroTransition& t = ep.transitions[static_cast<size_t>(k)];
+      const MacroTransition* succ = nullptr;
+      for (const MacroTransition& u : ep.transitions) {
+        if (u.agent == t.agent && u.seq == t.seq + 1) succ = &u;
+      }
+      if (succ == nullptr) return "transition says next_from_successor but has no successor";
+      t.next_obs = succ->obs;
+      t.next_state = succ->state;
     }
     m.episodes.push_back(std::move(ep));
   }

@@ -122,6 +122,28 @@ TEST(CodecTest, RolloutRoundTripsEveryField) {
   }
 }
 
+TEST(CodecTest, NextObservationsTravelOnceWhenTheSuccessorHasThem) {
+  RolloutMessage m = Rollout();
+  auto& ts = m.episodes[0].transitions;
+  // make transition (agent 0, seq 0) end where (agent 0, seq 1) starts, as MacroEnv emits them
+  ts[0].next_obs = ts[1].obs;
+  ts[0].next_state = ts[1].state;
+  const std::string bytes = EncodeRollout(m);
+  EXPECT_LT(bytes.size(), EncodeRollout(Rollout()).size());
+  WorkerMessageDecoded d;
+  const TaskSpec spec = Spec();
+  ASSERT_EQ(DecodeWorkerMessage(bytes, &spec, d), "");
+  const auto& back = d.rollout->episodes[0].transitions;
+  EXPECT_EQ(back[0].next_obs, ts[1].obs);
+  EXPECT_EQ(back[0].next_state, ts[1].state);
+  EXPECT_EQ(back[1].next_obs, ts[1].next_obs);
+  // a claimed successor that is not there is rejected
+  v1::WorkerMessage w;
+  ASSERT_TRUE(w.ParseFromString(bytes));
+  w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(1)->set_seq(5);
+  EXPECT_NE(DecodeWorkerMessage(w.SerializeAsString(), &spec, d).find("successor"), std::string::npos);
+}
+
 TEST(CodecTest, ControlMessagesRoundTrip) {
   WorkerMessageDecoded d;
   ASSERT_EQ(DecodeWorkerMessage(EncodeHeartbeat({4, 12, 300, 9000}), nullptr, d), "");
