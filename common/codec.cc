@@ -145,14 +145,16 @@ bool AllFinite(const Vec& v) {
 
 }  // namespace
 
-std::string EncodeRollout(const RolloutMessage& m) {
+std::string EncodeRollout(const RolloutMessage& m) { return EncodeRollout(m, m.episodes); }
+
+std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeRecord>& episodes) {
   pb::WorkerMessage w;
   w.set_schema_version(kSchemaVersion);
   pb::RolloutBatch* b = w.mutable_rollout();
   b->set_worker_id(m.worker_id);
   b->set_batch_seq(m.batch_seq);
   b->set_sent_transitions_total(m.sent_transitions_total);
-  for (const EpisodeRecord& ep : m.episodes) {
+  for (const EpisodeRecord& ep : episodes) {
     pb::Episode* pe = b->add_episodes();
     pe->set_env_id(ep.stats.env_id);
     pe->set_episode_id(ep.stats.episode_id);

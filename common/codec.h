@@ -53,6 +53,8 @@ struct WorkerMessageDecoded {
 };
 
 std::string EncodeRollout(const RolloutMessage& m);
+// The same without copying the episodes into a RolloutMessage first (`m.episodes` is ignored).
+std::string EncodeRollout(const RolloutMessage& header, const std::vector<EpisodeRecord>& episodes);
 std::string EncodeHeartbeat(const HeartbeatMessage& m);
 std::string EncodeGoodbye(const GoodbyeMessage& m);
 

@@ -99,6 +99,7 @@ class TransitionBatch {
   void Clear() { size_ = 0; }
   size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
+  // Element i; may be moved from (the next Add() refills it).
   const MacroTransition& operator[](size_t i) const { return items_[i]; }
   MacroTransition& operator[](size_t i) { return items_[i]; }
   const MacroTransition* begin() const { return items_.data(); }

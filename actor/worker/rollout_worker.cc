@@ -65,7 +65,7 @@ int64_t RolloutWorker::Step(std::vector<FinishedEpisode>& out) {
     batch_.Clear();
     const macro::AdvanceResult r = envs_[j].Advance(batch_);
     steps += r.primitive_steps;
-    for (const common::MacroTransition& t : batch_) running_[j].push_back(t);
+    for (size_t k = 0; k < batch_.size(); ++k) running_[j].push_back(std::move(batch_[k]));
     if (r.episode_ended) {
       FinishedEpisode ep;
       ep.worker_id = config_.worker_id;

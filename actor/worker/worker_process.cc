@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include <deque>
 #include <thread>
 
 #include "actor/cli/overrides.h"
@@ -92,7 +91,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
 
   // 3. step, push, apply weights
-  std::deque<common::EpisodeRecord> pending;
+  std::vector<common::EpisodeRecord> pending;  // oldest first
   int64_t pending_transitions = 0, sent_total = 0, batch_seq = 0, dropped_buffer = 0;
   Clock::time_point first_pending{}, last_heartbeat = Clock::now();
   std::vector<FinishedEpisode> finished;
@@ -114,8 +113,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     int64_t n = 0;
     for (const auto& e : pending) n += static_cast<int64_t>(e.transitions.size());
     m.sent_transitions_total = sent_total + n;
-    m.episodes.assign(pending.begin(), pending.end());
-    if (transport.Send(common::EncodeRollout(m))) {
+    if (transport.Send(common::EncodeRollout(m, pending))) {
       sent_total += n;
       ++batch_seq;
       pending.clear();
@@ -236,7 +234,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     while (pending_transitions > cfg.max_pending_transitions && !pending.empty()) {
       pending_transitions -= static_cast<int64_t>(pending.front().transitions.size());
       dropped_buffer += static_cast<int64_t>(pending.front().transitions.size());
-      pending.pop_front();
+      pending.erase(pending.begin());
     }
     flush(false);
     if (Clock::now() - last_heartbeat >= std::chrono::duration<double>(cfg.heartbeat_s)) {
