@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <map>
 
 #include "proto/macmappo.pb.h"
 
@@ -159,16 +160,15 @@ std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeReco
     pe->set_env_id(ep.stats.env_id);
     pe->set_episode_id(ep.stats.episode_id);
     // each agent's successor within the episode: its next obs / state need not travel twice
+    std::map<std::pair<int32_t, int32_t>, size_t> by_seq;  // (agent, seq) -> index
+    for (size_t a = 0; a < ep.transitions.size(); ++a) by_seq[{ep.transitions[a].agent, ep.transitions[a].seq}] = a;
     std::vector<const MacroTransition*> successor(ep.transitions.size(), nullptr);
     for (size_t a = 0; a < ep.transitions.size(); ++a) {
-      for (size_t b = 0; b < ep.transitions.size(); ++b) {
-        const MacroTransition& x = ep.transitions[a];
-        const MacroTransition& y = ep.transitions[b];
-        if (y.agent == x.agent && y.seq == x.seq + 1) {
-          if (y.obs == x.next_obs && y.state == x.next_state) successor[a] = &y;
-          break;
-        }
-      }
+      const MacroTransition& x = ep.transitions[a];
+      const auto it = by_seq.find({x.agent, x.seq + 1});
+      if (it == by_seq.end()) continue;
+      const MacroTransition& y = ep.transitions[it->second];
+      if (y.obs == x.next_obs && y.state == x.next_state) successor[a] = &y;
     }
     for (size_t k = 0; k < ep.transitions.size(); ++k) {
       const MacroTransition& t = ep.transitions[k];
@@ -299,16 +299,16 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
       if (std::string e = DecodeTransition(pe.transitions(k), spec, t); !e.empty()) return e;
     }
     // next obs / state that travelled only once, as the successor's obs / state
+    std::map<std::pair<int32_t, int32_t>, size_t> by_seq;  // (agent, seq) -> index
+    for (size_t k = 0; k < ep.transitions.size(); ++k) by_seq[{ep.transitions[k].agent, ep.transitions[k].seq}] = k;
     for (int k = 0; k < pe.transitions_size(); ++k) {
       if (!pe.transitions(k).next_from_successor()) continue;
       MacroTransition& t = ep.transitions[static_cast<size_t>(k)];
-      const MacroTransition* succ = nullptr;
-      for (const MacroTransition& u : ep.transitions) {
-        if (u.agent == t.agent && u.seq == t.seq + 1) succ = &u;
-      }
-      if (succ == nullptr) return "transition says next_from_successor but has no successor";
-      t.next_obs = succ->obs;
-      t.next_state = succ->state;
+      const auto it = by_seq.find({t.agent, t.seq + 1});
+      if (it == by_seq.end()) return "transition says next_from_successor but has no successor";
+      const MacroTransition& succ = ep.transitions[it->second];
+      t.next_obs = succ.obs;
+      t.next_state = succ.state;
     }
     m.episodes.push_back(std::move(ep));
   }
