@@ -1,5 +1,6 @@
 #include "common/transport.h"
 
+#include <cerrno>
 #include <stdexcept>
 #include <zmq.hpp>
 
@@ -59,6 +60,17 @@ zmq::context_t& SharedContext() {
   return ctx;
 }
 
+// zmq::poll that treats a signal's interruption (EINTR, e.g. Ctrl-C) as "nothing arrived", so
+// the caller's loop sees its stop flag; other errors throw.
+void PollNoEintr(zmq::pollitem_t* items, size_t n, std::chrono::milliseconds timeout) {
+  try {
+    zmq::poll(items, n, timeout);
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) throw;
+    for (size_t i = 0; i < n; ++i) items[i].revents = 0;
+  }
+}
+
 std::string ToString(const zmq::message_t& m) { return std::string(static_cast<const char*>(m.data()), m.size()); }
 
 }  // namespace
@@ -88,7 +100,7 @@ LearnerTransport::~LearnerTransport() = default;
 LearnerTransport::Incoming LearnerTransport::Poll(std::chrono::milliseconds timeout) {
   zmq::pollitem_t items[] = {{impl_->rep.handle(), 0, ZMQ_POLLIN, 0},
                              {impl_->pull.handle(), 0, ZMQ_POLLIN, 0}};
-  zmq::poll(items, 2, timeout);
+  PollNoEintr(items, 2, timeout);
   Incoming in;
   zmq::message_t m;
   if ((items[0].revents & ZMQ_POLLIN) && impl_->rep.recv(m, zmq::recv_flags::dontwait)) {
@@ -101,8 +113,18 @@ LearnerTransport::Incoming LearnerTransport::Poll(std::chrono::milliseconds time
   return in;
 }
 
+// Sends one frame; false on timeout or when a signal interrupts it (EINTR), other errors throw.
+static bool SendNoEintr(zmq::socket_t& s, const std::string& bytes, zmq::send_flags flags) {
+  try {
+    return s.send(zmq::buffer(bytes), flags).has_value();
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) throw;
+    return false;
+  }
+}
+
 bool LearnerTransport::Reply(const std::string& bytes) {
-  return impl_->rep.send(zmq::buffer(bytes), zmq::send_flags::none).has_value();
+  return SendNoEintr(impl_->rep, bytes, zmq::send_flags::none);
 }
 
 void LearnerTransport::Publish(const std::string& topic, const std::string& bytes) {
@@ -147,7 +169,7 @@ std::optional<std::string> WorkerTransport::Request(const std::string& bytes,
     return std::nullopt;
   }
   zmq::pollitem_t item{impl_->req->handle(), 0, ZMQ_POLLIN, 0};
-  zmq::poll(&item, 1, timeout);
+  PollNoEintr(&item, 1, timeout);
   zmq::message_t m;
   if ((item.revents & ZMQ_POLLIN) && impl_->req->recv(m, zmq::recv_flags::dontwait)) return ToString(m);
   impl_->NewReq();  // a REQ socket that missed its reply cannot send again
@@ -155,12 +177,12 @@ std::optional<std::string> WorkerTransport::Request(const std::string& bytes,
 }
 
 bool WorkerTransport::Send(const std::string& bytes) {
-  return impl_->push.send(zmq::buffer(bytes), zmq::send_flags::none).has_value();
+  return SendNoEintr(impl_->push, bytes, zmq::send_flags::none);
 }
 
 std::optional<std::string> WorkerTransport::PollBroadcast(std::chrono::milliseconds timeout) {
   zmq::pollitem_t item{impl_->sub.handle(), 0, ZMQ_POLLIN, 0};
-  zmq::poll(&item, 1, timeout);
+  PollNoEintr(&item, 1, timeout);
   if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
   zmq::message_t topic, body;
   if (!impl_->sub.recv(topic, zmq::recv_flags::dontwait)) return std::nullopt;

@@ -108,6 +108,10 @@ class PipedChild {
     }
     return false;
   }
+  // Sends `sig` to the child's process group, leaving it running.
+  void Signal(int sig) {
+    if (pid_ > 0) ::kill(-pid_, sig);
+  }
   void Kill(int sig) {
     if (pid_ > 0) {
       ::kill(-pid_, sig);
@@ -274,6 +278,32 @@ TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
   ExpectCompleteRun(run, 2, 4);
   fs::remove_all(run);
   fs::remove(run.string() + ".learner.log");
+}
+
+TEST(RuntimeTest, CtrlCWritesAFinalCheckpointAndStopsEveryProcessCleanly) {
+  const fs::path run = TempDir("sigint_run");
+  // like a terminal's Ctrl-C: SIGINT to the whole process group (train and its workers)
+  PipedChild train(kCli + " train --workers 2 --run-dir " + run.string() +
+                   " updates=1000 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=0 env_steps=0"
+                   " checkpoint_every=1000");
+  ASSERT_TRUE(train.ReadUntil("update 3 |")) << train.log();
+  train.Signal(SIGINT);
+  EXPECT_EQ(train.Finish(), 0) << train.log();
+  EXPECT_NE(train.log().find("stopping (interrupted)"), std::string::npos) << train.log();
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  const int updates = acc.at("updates").get<int>();
+  EXPECT_GE(updates, 3);
+  EXPECT_LT(updates, 1000);
+  char name[32];
+  std::snprintf(name, sizeof(name), "ckpt_%08d", updates);
+  EXPECT_TRUE(fs::exists(run / "checkpoints" / name / "manifest.json")) << "final checkpoint at the stop";
+  for (const auto& [id, w] : acc.at("workers").items()) {
+    if (id != "-1") {
+      EXPECT_TRUE(w.at("clean_exit").get<bool>()) << "worker " << id;
+    }
+  }
+  fs::remove_all(run);
 }
 
 TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
