@@ -11,17 +11,21 @@ namespace {
 
 constexpr double kTol = 1e-12;  // a few roundings of doubles of order 1
 
+// Agent A of the tests below, gamma 0.9: tau = 2, 3, 1, the last one truncated at the time limit.
+std::vector<GaeStep> AgentA(double g) {
+  return {
+      {1.0, g * g, false, false, 0.5, 0.4},
+      {2.0, g * g * g, false, false, 0.4, 0.3},
+      {0.5, g, false, true, 0.3, 0.2},
+  };
+}
+
 // Two agents with unequal macro-action durations over one 6-step episode, gamma 0.9, lambda 0.5.
 // Agent A: tau = 2, 3, 1 (last one truncated at the time limit, bootstrapped);
 // Agent B: tau = 4 then a flushed partial of 2 (episode end), terminated.
 TEST(GaeTest, HandComputedForUnequalDurationsAcrossAgents) {
   const double g = 0.9, lam = 0.5;
-  // agent A
-  std::vector<GaeStep> a = {
-      {1.0, g * g, false, false, 0.5, 0.4},
-      {2.0, g * g * g, false, false, 0.4, 0.3},
-      {0.5, g, false, true, 0.3, 0.2},
-  };
+  const std::vector<GaeStep> a = AgentA(g);
   std::vector<double> adv(3), ret(3);
   ComputeGae(a, lam, true, adv, ret);
   // by hand, last to first
@@ -62,11 +66,7 @@ TEST(GaeTest, TruncationWithoutBootstrapTreatsTheTimeLimitAsTerminal) {
 TEST(GaeTest, ConstantGammaGivesADifferentWrongAnswer) {
   // the same data as agent A above, but discounting every macro-action by one gamma
   const double g = 0.9, lam = 0.5;
-  std::vector<GaeStep> a = {
-      {1.0, g * g, false, false, 0.5, 0.4},
-      {2.0, g * g * g, false, false, 0.4, 0.3},
-      {0.5, g, false, true, 0.3, 0.2},
-  };
+  const std::vector<GaeStep> a = AgentA(g);
   std::vector<double> adv(3), ret(3);
   ComputeGae(a, lam, true, adv, ret);
   std::vector<GaeStep> constant = a;
