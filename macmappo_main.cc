@@ -1,5 +1,7 @@
 // The macmappo CLI: git-style subcommands registered by each library. Exit codes: 0 ok,
 // 1 runtime failure, 2 bad usage (flags, config, key=value overrides).
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 #include <stdexcept>
@@ -15,6 +17,13 @@
 #include "run_commands.h"
 
 int main(int argc, char** argv) {
+  // glibc's defaults return freed memory to the kernel eagerly and mmap every block over 128 KiB
+  // afresh; LibTorch's per-call tensors and the wire batches then pay for page faults on every
+  // update and batch (measured: learning-on throughput doubles with these, docs/benchmarks.md).
+  // Memory stays with the process instead: RSS holds at its high-water mark.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
   // logs go to stderr; stdout is only for each command's output
   spdlog::set_default_logger(spdlog::stderr_color_mt("macmappo"));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");

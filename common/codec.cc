@@ -1,8 +1,10 @@
 #include "common/codec.h"
 
+#include <algorithm>
 #include <cmath>
+#include <initializer_list>
+#include <span>
 #include <cstring>
-#include <map>
 
 #include "proto/macmappo.pb.h"
 
@@ -11,27 +13,38 @@ namespace {
 
 namespace pb = ::macmappo::v1;
 
-void PutF32(const std::vector<float>& v, pb::Tensor* t) {
-  t->add_shape(static_cast<int64_t>(v.size()));
-  t->set_dtype(pb::DTYPE_FLOAT32);
-  t->set_data(std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float)));
+void AppendF32(std::span<const float> v, std::string* data) {
+  data->append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
 }
 
-// "" and the floats, or why the tensor is not a float32 vector of length `n`.
-std::string GetF32(const pb::Tensor& t, int n, const char* what, std::vector<float>& out) {
+// "" or why tensor `t` is not a float32 tensor of shape `shape` with matching, finite data.
+std::string CheckF32(const pb::Tensor& t, std::initializer_list<int64_t> shape, const char* what) {
   if (t.dtype() != pb::DTYPE_FLOAT32) return std::string(what) + ": dtype is not float32";
-  if (t.shape_size() != 1 || t.shape(0) != n) {
-    return std::string(what) + ": shape does not match the spec (want [" + std::to_string(n) + "])";
+  if (static_cast<size_t>(t.shape_size()) != shape.size() ||
+      !std::equal(shape.begin(), shape.end(), t.shape().begin())) {
+    std::string want;
+    for (int64_t d : shape) want += (want.empty() ? "" : ", ") + std::to_string(d);
+    return std::string(what) + ": shape does not match the spec (want [" + want + "])";
   }
+  int64_t n = 1;
+  for (int64_t d : shape) n *= d;
   if (t.data().size() != static_cast<size_t>(n) * sizeof(float)) {
     return std::string(what) + ": data size does not match its shape";
   }
-  out.resize(static_cast<size_t>(n));
-  std::memcpy(out.data(), t.data().data(), t.data().size());
-  for (float f : out) {
+  const char* p = t.data().data();
+  for (int64_t k = 0; k < n; ++k) {
+    float f;
+    std::memcpy(&f, p + k * sizeof(float), sizeof(float));
     if (!std::isfinite(f)) return std::string(what) + ": non-finite value";
   }
   return "";
+}
+
+// Copies `n` floats starting at float index `at` of a checked tensor into `out`.
+void CopyF32(const pb::Tensor& t, int64_t at, int n, std::vector<float>& out) {
+  out.resize(static_cast<size_t>(n));
+  std::memcpy(out.data(), t.data().data() + at * static_cast<int64_t>(sizeof(float)),
+              static_cast<size_t>(n) * sizeof(float));
 }
 
 void ToProto(const TaskSpec& s, pb::TaskSpec* p) {
@@ -96,46 +109,6 @@ std::string Serialize(const google::protobuf::Message& m) {
 
 bool Finite(double x) { return std::isfinite(x); }
 
-std::string DecodeTransition(const pb::Transition& p, const TaskSpec* spec, MacroTransition& t) {
-  t.agent = p.agent();
-  t.seq = p.seq();
-  t.policy_version = p.policy_version();
-  t.start_t = p.start_t();
-  t.duration = p.duration();
-  t.log_prob = p.log_prob();
-  t.reward = p.reward();
-  t.reward_undiscounted = p.reward_undiscounted();
-  t.cost = p.cost();
-  t.cost_undiscounted = p.cost_undiscounted();
-  t.gamma_pow = p.gamma_pow();
-  t.terminated = p.terminated();
-  t.truncated = p.truncated();
-  switch (p.reason()) {
-    case pb::END_REASON_REACHED: t.reason = EndReason::kReached; break;
-    case pb::END_REASON_TIMED_OUT: t.reason = EndReason::kTimedOut; break;
-    case pb::END_REASON_EPISODE_END: t.reason = EndReason::kEpisodeEnd; break;
-    default: return "transition end reason unspecified";
-  }
-  if (t.duration < 1) return "transition duration < 1";
-  if (t.seq < 0 || t.start_t < 0) return "transition seq / start_t negative";
-  if (!(t.gamma_pow >= 0.0 && t.gamma_pow <= 1.0)) return "transition gamma_pow outside [0, 1]";
-  if (!Finite(t.reward) || !Finite(t.reward_undiscounted) || !Finite(t.cost) ||
-      !Finite(t.cost_undiscounted) || !std::isfinite(t.log_prob)) {
-    return "transition has a non-finite reward, cost or log-prob";
-  }
-  if (spec == nullptr) return "";
-  if (t.agent < 0 || t.agent >= spec->num_agents()) return "transition agent index out of range";
-  const AgentTaskSpec& a = spec->agents[t.agent];
-  std::string e;
-  if (!(e = GetF32(p.obs(), a.obs_dim, "obs", t.obs)).empty()) return e;
-  if (!(e = GetF32(p.state(), spec->state_dim, "state", t.state)).empty()) return e;
-  if (!(e = GetF32(p.action(), a.action_dim(), "action", t.action)).empty()) return e;
-  if (p.next_from_successor()) return "";  // filled from the successor after the episode decodes
-  if (!(e = GetF32(p.next_obs(), a.obs_dim, "next_obs", t.next_obs)).empty()) return e;
-  if (!(e = GetF32(p.next_state(), spec->state_dim, "next_state", t.next_state)).empty()) return e;
-  return "";
-}
-
 template <typename Vec>
 bool AllFinite(const Vec& v) {
   for (double x : v) {
@@ -146,12 +119,17 @@ bool AllFinite(const Vec& v) {
 
 }  // namespace
 
-std::string EncodeRollout(const RolloutMessage& m) { return EncodeRollout(m, m.episodes); }
+std::string EncodeRollout(const RolloutMessage& m, const TaskSpec* spec) { return EncodeRollout(m, m.episodes, spec); }
 
-std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeRecord>& episodes) {
-  pb::WorkerMessage w;
-  w.set_schema_version(kSchemaVersion);
-  pb::RolloutBatch* b = w.mutable_rollout();
+std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeRecord>& episodes,
+                          const TaskSpec* spec) {
+  // One batch per thread, cleared and refilled: its episodes, columns and strings keep their
+  // storage, so a steady stream of batches allocates almost nothing here. (It lives outside the
+  // WorkerMessage because clearing a oneof frees its message.)
+  thread_local pb::RolloutBatch batch;
+  thread_local std::vector<int> row_of_step;  // primitive step -> row in states, or -1
+  batch.Clear();
+  pb::RolloutBatch* b = &batch;
   b->set_worker_id(m.worker_id);
   b->set_batch_seq(m.batch_seq);
   b->set_sent_transitions_total(m.sent_transitions_total);
@@ -159,44 +137,88 @@ std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeReco
     pb::Episode* pe = b->add_episodes();
     pe->set_env_id(ep.stats.env_id);
     pe->set_episode_id(ep.stats.episode_id);
-    // each agent's successor within the episode: its next obs / state need not travel twice
-    std::map<std::pair<int32_t, int32_t>, size_t> by_seq;  // (agent, seq) -> index
-    for (size_t a = 0; a < ep.transitions.size(); ++a) by_seq[{ep.transitions[a].agent, ep.transitions[a].seq}] = a;
-    std::vector<const MacroTransition*> successor(ep.transitions.size(), nullptr);
-    for (size_t a = 0; a < ep.transitions.size(); ++a) {
-      const MacroTransition& x = ep.transitions[a];
-      const auto it = by_seq.find({x.agent, x.seq + 1});
-      if (it == by_seq.end()) continue;
-      const MacroTransition& y = ep.transitions[it->second];
-      if (y.obs == x.next_obs && y.state == x.next_state) successor[a] = &y;
+    const int n = static_cast<int>(ep.transitions.size());
+    pe->set_num_transitions(n);
+    for (auto* col : {pe->mutable_agent(), pe->mutable_seq(), pe->mutable_start_t(), pe->mutable_duration(),
+                      pe->mutable_state_row(), pe->mutable_next_state_row()}) {
+      col->Reserve(n);
     }
-    for (size_t k = 0; k < ep.transitions.size(); ++k) {
-      const MacroTransition& t = ep.transitions[k];
-      pb::Transition* pt = pe->add_transitions();
-      pt->set_agent(t.agent);
-      pt->set_seq(t.seq);
-      pt->set_policy_version(t.policy_version);
-      pt->set_start_t(t.start_t);
-      pt->set_duration(t.duration);
-      PutF32(t.obs, pt->mutable_obs());
-      PutF32(t.state, pt->mutable_state());
-      PutF32(t.action, pt->mutable_action());
-      pt->set_log_prob(t.log_prob);
-      pt->set_reward(t.reward);
-      pt->set_reward_undiscounted(t.reward_undiscounted);
-      pt->set_cost(t.cost);
-      pt->set_cost_undiscounted(t.cost_undiscounted);
-      pt->set_gamma_pow(t.gamma_pow);
-      pt->set_terminated(t.terminated);
-      pt->set_truncated(t.truncated);
-      pt->set_reason(ToProto(t.reason));
-      if (successor[k] != nullptr) {
-        pt->set_next_from_successor(true);
-      } else {
-        PutF32(t.next_obs, pt->mutable_next_obs());
-        PutF32(t.next_state, pt->mutable_next_state());
+    pb::Tensor* states = pe->mutable_states();
+    pb::Tensor* actions = pe->mutable_actions();
+    pb::Tensor* obs = pe->mutable_obs();
+    std::string* state_data = states->mutable_data();
+    int num_states = 0;
+    int state_dim = -1;
+    int64_t action_len = 0, obs_len = 0;
+    // row of the state seen at `step`: the one stored for that step when equal, else a new row
+    const auto row_for = [&](int step, const std::vector<float>& st) {
+      if (step >= 0 && static_cast<size_t>(step) < row_of_step.size()) {
+        const int r = row_of_step[static_cast<size_t>(step)];
+        if (r >= 0 && std::memcmp(state_data->data() + static_cast<size_t>(r) * st.size() * sizeof(float), st.data(),
+                                  st.size() * sizeof(float)) == 0) {
+          return r;
+        }
+        if (r < 0) row_of_step[static_cast<size_t>(step)] = num_states;
       }
+      AppendF32(st, state_data);
+      return num_states++;
+    };
+    int max_step = 0;
+    for (const MacroTransition& t : ep.transitions) max_step = std::max(max_step, t.start_t + t.duration);
+    row_of_step.assign(static_cast<size_t>(max_step) + 1, -1);
+    for (const MacroTransition& t : ep.transitions) {
+      if (state_dim < 0) state_dim = static_cast<int>(t.state.size());
+      pe->add_agent(t.agent);
+      pe->add_seq(t.seq);
+      pe->add_policy_version(t.policy_version);
+      pe->add_start_t(t.start_t);
+      pe->add_duration(t.duration);
+      pe->add_log_prob(t.log_prob);
+      pe->add_reward(t.reward);
+      pe->add_reward_undiscounted(t.reward_undiscounted);
+      pe->add_cost(t.cost);
+      pe->add_cost_undiscounted(t.cost_undiscounted);
+      pe->add_gamma_pow(t.gamma_pow);
+      pe->add_reason(ToProto(t.reason));
+      // a transition whose states are not state_dim long (only a broken caller) travels anyway
+      // and is rejected by the decoder's size checks
+      const bool regular = static_cast<int>(t.state.size()) == state_dim && t.next_state.size() == t.state.size();
+      pe->add_state_row(regular ? row_for(t.start_t, t.state) : -1);
+      pe->add_next_state_row(regular ? row_for(t.start_t + t.duration, t.next_state) : -1);
+      uint32_t flags = 0;
+      if (t.terminated) flags |= pb::TRANSITION_FLAG_TERMINATED;
+      if (t.truncated) flags |= pb::TRANSITION_FLAG_TRUNCATED;
+      // an observation that is its agent's block of the state need not travel
+      const AgentTaskSpec* a = spec != nullptr && t.agent >= 0 && t.agent < spec->num_agents()
+                                   ? &spec->agents[static_cast<size_t>(t.agent)]
+                                   : nullptr;
+      const auto is_block = [&](const std::vector<float>& o, const std::vector<float>& st) {
+        return a != nullptr && regular && static_cast<int>(o.size()) == a->obs_dim &&
+               a->obs_offset + a->obs_dim <= static_cast<int>(st.size()) &&
+               std::equal(o.begin(), o.end(), st.begin() + a->obs_offset);
+      };
+      if (!is_block(t.obs, t.state)) {
+        flags |= pb::TRANSITION_FLAG_OBS;
+        AppendF32(t.obs, obs->mutable_data());
+        obs_len += static_cast<int64_t>(t.obs.size());
+      }
+      if (!is_block(t.next_obs, t.next_state)) {
+        flags |= pb::TRANSITION_FLAG_NEXT_OBS;
+        AppendF32(t.next_obs, obs->mutable_data());
+        obs_len += static_cast<int64_t>(t.next_obs.size());
+      }
+      pe->add_flags(flags);
+      AppendF32(t.action, actions->mutable_data());
+      action_len += static_cast<int64_t>(t.action.size());
     }
+    if (state_dim < 0) state_dim = spec != nullptr ? spec->state_dim : 0;  // no transitions
+    states->set_dtype(pb::DTYPE_FLOAT32);
+    states->add_shape(num_states);
+    states->add_shape(std::max(state_dim, 0));
+    actions->set_dtype(pb::DTYPE_FLOAT32);
+    actions->add_shape(action_len);
+    obs->set_dtype(pb::DTYPE_FLOAT32);
+    obs->add_shape(obs_len);
     pb::EpisodeStats* s = pe->mutable_stats();
     s->set_length(ep.stats.length);
     for (double r : ep.stats.returns) s->add_returns(r);
@@ -209,7 +231,12 @@ std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeReco
     s->set_terminated(ep.stats.terminated);
     s->set_truncated(ep.stats.truncated);
   }
-  return Serialize(w);
+  pb::WorkerMessage w;
+  w.set_schema_version(kSchemaVersion);
+  w.set_allocated_rollout(&batch);  // lent for serializing, taken back below
+  std::string out = Serialize(w);
+  (void)w.release_rollout();
+  return out;
 }
 
 std::string EncodeHeartbeat(const HeartbeatMessage& m) {
@@ -237,8 +264,19 @@ std::string EncodeGoodbye(const GoodbyeMessage& m) {
 
 std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
                                 WorkerMessageDecoded& out) {
+  // a previous rollout's episodes and transitions are refilled in place: their vectors keep
+  // their capacity, so a learner that decodes into the same `out` allocates next to nothing
+  std::optional<RolloutMessage> reuse = std::move(out.rollout);
   out = WorkerMessageDecoded{};
-  pb::WorkerMessage w;
+  // parsed into an arena whose first block is reused from call to call: the many small objects
+  // of a batch cost no malloc each
+  constexpr size_t kArenaBlock = size_t{1} << 20;
+  thread_local std::vector<char> arena_block(kArenaBlock);
+  google::protobuf::ArenaOptions options;
+  options.initial_block = arena_block.data();
+  options.initial_block_size = arena_block.size();
+  google::protobuf::Arena arena(options);
+  pb::WorkerMessage& w = *google::protobuf::Arena::CreateMessage<pb::WorkerMessage>(&arena);
   if (!w.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) return "does not parse";
   if (w.schema_version() != kSchemaVersion) {
     return "schema version " + std::to_string(w.schema_version()) + " (expected " +
@@ -257,14 +295,17 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
     return "";
   }
   if (!w.has_rollout()) return "empty message";
+  if (spec == nullptr) return "a rollout cannot be checked without the task spec";
   const pb::RolloutBatch& b = w.rollout();
-  RolloutMessage m;
+  RolloutMessage& m = reuse ? *reuse : reuse.emplace();
   m.worker_id = b.worker_id();
   m.batch_seq = b.batch_seq();
   m.sent_transitions_total = b.sent_transitions_total();
-  const size_t n_agents = spec ? static_cast<size_t>(spec->num_agents()) : 0;
-  for (const pb::Episode& pe : b.episodes()) {
-    EpisodeRecord ep;
+  const size_t n_agents = static_cast<size_t>(spec->num_agents());
+  m.episodes.resize(static_cast<size_t>(b.episodes_size()));
+  for (int e_index = 0; e_index < b.episodes_size(); ++e_index) {
+    const pb::Episode& pe = b.episodes(e_index);
+    EpisodeRecord& ep = m.episodes[static_cast<size_t>(e_index)];
     ep.stats.env_id = pe.env_id();
     ep.stats.episode_id = pe.episode_id();
     const pb::EpisodeStats& s = pe.stats();
@@ -283,36 +324,105 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
         !AllFinite(ep.stats.costs) || !std::isfinite(ep.stats.team_return)) {
       return "episode stats have non-finite values";
     }
-    if (spec != nullptr && (ep.stats.returns.size() != n_agents || ep.stats.costs.size() != n_agents ||
-                            ep.stats.env_returns.size() != n_agents ||
-                            ep.stats.macro_actions.size() != n_agents)) {
+    if (ep.stats.returns.size() != n_agents || ep.stats.costs.size() != n_agents ||
+        ep.stats.env_returns.size() != n_agents || ep.stats.macro_actions.size() != n_agents) {
       return "episode stats are not sized for the task's " + std::to_string(n_agents) + " agents";
     }
-    if (spec != nullptr && pe.transitions_size() > 64 * ep.stats.length * static_cast<int>(n_agents) + 64) {
+    const int n = pe.num_transitions();
+    if (n < 0 || static_cast<int64_t>(n) > 64 * static_cast<int64_t>(ep.stats.length) * static_cast<int64_t>(n_agents) + 64) {
       return "episode has more transitions than its length allows";
     }
-    ep.transitions.resize(static_cast<size_t>(pe.transitions_size()));
-    for (int k = 0; k < pe.transitions_size(); ++k) {
+    // every per-transition column has one entry per transition
+    const std::pair<const char*, int> columns[] = {
+        {"agent", pe.agent_size()}, {"seq", pe.seq_size()}, {"policy_version", pe.policy_version_size()},
+        {"start_t", pe.start_t_size()}, {"duration", pe.duration_size()}, {"log_prob", pe.log_prob_size()},
+        {"reward", pe.reward_size()}, {"reward_undiscounted", pe.reward_undiscounted_size()},
+        {"cost", pe.cost_size()}, {"cost_undiscounted", pe.cost_undiscounted_size()},
+        {"gamma_pow", pe.gamma_pow_size()}, {"reason", pe.reason_size()}, {"flags", pe.flags_size()},
+        {"state_row", pe.state_row_size()}, {"next_state_row", pe.next_state_row_size()}};
+    for (const auto& [name, size] : columns) {
+      if (size != n) {
+        return std::string("episode column ") + name + " has " + std::to_string(size) + " entries for " +
+               std::to_string(n) + " transitions";
+      }
+    }
+    // the blocks: states [rows, state_dim], actions and explicit observations by their lengths
+    int64_t action_len = 0, obs_len = 0;
+    for (int k = 0; k < n; ++k) {
+      const int agent = pe.agent(k);
+      if (agent < 0 || agent >= spec->num_agents()) return "transition agent index out of range";
+      const AgentTaskSpec& a = spec->agents[static_cast<size_t>(agent)];
+      action_len += a.action_dim();
+      if (pe.flags(k) & pb::TRANSITION_FLAG_OBS) obs_len += a.obs_dim;
+      if (pe.flags(k) & pb::TRANSITION_FLAG_NEXT_OBS) obs_len += a.obs_dim;
+    }
+    // an episode without transitions (an evaluation episode) carries no states; an encoder
+    // that did not know the spec then cannot have named state_dim
+    const bool no_states = n == 0 && pe.states().data().empty();
+    if (!no_states && pe.states().shape_size() != 2) return "states: shape is not [rows, state_dim]";
+    const int64_t rows = no_states ? 0 : pe.states().shape(0);
+    if (rows < 0 || rows > 2 * static_cast<int64_t>(n)) return "states: more rows than transitions need";
+    std::string e;
+    if (!no_states && !(e = CheckF32(pe.states(), {rows, spec->state_dim}, "states")).empty()) return e;
+    if (!(e = CheckF32(pe.actions(), {action_len}, "actions")).empty()) return e;
+    if (!(e = CheckF32(pe.obs(), {obs_len}, "obs")).empty()) return e;
+    ep.transitions.resize(static_cast<size_t>(n));
+    int64_t action_at = 0, obs_at = 0;
+    for (int k = 0; k < n; ++k) {
       MacroTransition& t = ep.transitions[static_cast<size_t>(k)];
       t.env_id = ep.stats.env_id;
       t.episode_id = ep.stats.episode_id;
-      if (std::string e = DecodeTransition(pe.transitions(k), spec, t); !e.empty()) return e;
+      t.agent = pe.agent(k);
+      t.seq = pe.seq(k);
+      t.policy_version = pe.policy_version(k);
+      t.start_t = pe.start_t(k);
+      t.duration = pe.duration(k);
+      t.log_prob = pe.log_prob(k);
+      t.reward = pe.reward(k);
+      t.reward_undiscounted = pe.reward_undiscounted(k);
+      t.cost = pe.cost(k);
+      t.cost_undiscounted = pe.cost_undiscounted(k);
+      t.gamma_pow = pe.gamma_pow(k);
+      const uint32_t flags = pe.flags(k);
+      t.terminated = (flags & pb::TRANSITION_FLAG_TERMINATED) != 0;
+      t.truncated = (flags & pb::TRANSITION_FLAG_TRUNCATED) != 0;
+      switch (pe.reason(k)) {
+        case pb::END_REASON_REACHED: t.reason = EndReason::kReached; break;
+        case pb::END_REASON_TIMED_OUT: t.reason = EndReason::kTimedOut; break;
+        case pb::END_REASON_EPISODE_END: t.reason = EndReason::kEpisodeEnd; break;
+        default: return "transition end reason unspecified";
+      }
+      if (t.duration < 1) return "transition duration < 1";
+      if (t.seq < 0 || t.start_t < 0) return "transition seq / start_t negative";
+      if (!(t.gamma_pow >= 0.0 && t.gamma_pow <= 1.0)) return "transition gamma_pow outside [0, 1]";
+      if (!Finite(t.reward) || !Finite(t.reward_undiscounted) || !Finite(t.cost) ||
+          !Finite(t.cost_undiscounted) || !std::isfinite(t.log_prob)) {
+        return "transition has a non-finite reward, cost or log-prob";
+      }
+      const int row = pe.state_row(k), next_row = pe.next_state_row(k);
+      if (row < 0 || row >= rows || next_row < 0 || next_row >= rows) {
+        return "transition state row outside the episode's " + std::to_string(rows) + " states";
+      }
+      const AgentTaskSpec& a = spec->agents[static_cast<size_t>(t.agent)];
+      CopyF32(pe.states(), static_cast<int64_t>(row) * spec->state_dim, spec->state_dim, t.state);
+      CopyF32(pe.states(), static_cast<int64_t>(next_row) * spec->state_dim, spec->state_dim, t.next_state);
+      CopyF32(pe.actions(), action_at, a.action_dim(), t.action);
+      action_at += a.action_dim();
+      if (flags & pb::TRANSITION_FLAG_OBS) {
+        CopyF32(pe.obs(), obs_at, a.obs_dim, t.obs);
+        obs_at += a.obs_dim;
+      } else {
+        t.obs.assign(t.state.begin() + a.obs_offset, t.state.begin() + a.obs_offset + a.obs_dim);
+      }
+      if (flags & pb::TRANSITION_FLAG_NEXT_OBS) {
+        CopyF32(pe.obs(), obs_at, a.obs_dim, t.next_obs);
+        obs_at += a.obs_dim;
+      } else {
+        t.next_obs.assign(t.next_state.begin() + a.obs_offset, t.next_state.begin() + a.obs_offset + a.obs_dim);
+      }
     }
-    // next obs / state that travelled only once, as the successor's obs / state
-    std::map<std::pair<int32_t, int32_t>, size_t> by_seq;  // (agent, seq) -> index
-    for (size_t k = 0; k < ep.transitions.size(); ++k) by_seq[{ep.transitions[k].agent, ep.transitions[k].seq}] = k;
-    for (int k = 0; k < pe.transitions_size(); ++k) {
-      if (!pe.transitions(k).next_from_successor()) continue;
-      MacroTransition& t = ep.transitions[static_cast<size_t>(k)];
-      const auto it = by_seq.find({t.agent, t.seq + 1});
-      if (it == by_seq.end()) return "transition says next_from_successor but has no successor";
-      const MacroTransition& succ = ep.transitions[it->second];
-      t.next_obs = succ.obs;
-      t.next_state = succ.state;
-    }
-    m.episodes.push_back(std::move(ep));
   }
-  out.rollout = std::move(m);
+  out.rollout = std::move(reuse);
   return "";
 }
 

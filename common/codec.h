@@ -15,7 +15,7 @@
 namespace macmappo::common {
 
 // Version of the message schema; a message with another version is rejected.
-inline constexpr uint32_t kSchemaVersion = 1;
+inline constexpr uint32_t kSchemaVersion = 2;
 
 // Build identifier sent in hellos.
 inline constexpr const char* kBuildVersion = "macmappo-0.1.0";
@@ -52,15 +52,18 @@ struct WorkerMessageDecoded {
   std::optional<GoodbyeMessage> goodbye;
 };
 
-std::string EncodeRollout(const RolloutMessage& m);
+// With `spec`, an observation that is its agent's block of the global state (as MacroEnv emits
+// them) is not sent; the decoder cuts it out of the state again. Without, every one travels.
+std::string EncodeRollout(const RolloutMessage& m, const TaskSpec* spec = nullptr);
 // The same without copying the episodes into a RolloutMessage first (`m.episodes` is ignored).
-std::string EncodeRollout(const RolloutMessage& header, const std::vector<EpisodeRecord>& episodes);
+std::string EncodeRollout(const RolloutMessage& header, const std::vector<EpisodeRecord>& episodes,
+                          const TaskSpec* spec = nullptr);
 std::string EncodeHeartbeat(const HeartbeatMessage& m);
 std::string EncodeGoodbye(const GoodbyeMessage& m);
 
-// Parses and validates a worker message. With `spec`, every transition must fit it (agent index,
-// obs / state / action sizes, float32 tensors whose data matches their shape) and every number
-// must be finite; durations >= 1, gamma_pow in [0, 1], per-agent stats sized for the task.
+// Parses and validates a worker message. A rollout needs `spec`: every transition must fit it
+// (agent index, obs / state / action sizes, float32 tensors whose data matches their shape,
+// columns of one length, state rows in range) and every number must be finite; durations >= 1, gamma_pow in [0, 1], per-agent stats sized for the task.
 // Returns "" and fills `out`, or returns why the message is rejected (out is then unspecified).
 std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
                                 WorkerMessageDecoded& out);

@@ -100,9 +100,20 @@ LearnerTransport::~LearnerTransport() = default;
 LearnerTransport::Incoming LearnerTransport::Poll(std::chrono::milliseconds timeout) {
   zmq::pollitem_t items[] = {{impl_->rep.handle(), 0, ZMQ_POLLIN, 0},
                              {impl_->pull.handle(), 0, ZMQ_POLLIN, 0}};
-  PollNoEintr(items, 2, timeout);
   Incoming in;
   zmq::message_t m;
+  // under load a message is usually waiting: take it without a poll system call, requests first
+  if (impl_->rep.recv(m, zmq::recv_flags::dontwait)) {
+    in.kind = Kind::kRequest;
+    in.bytes = ToString(m);
+    return in;
+  }
+  if (impl_->pull.recv(m, zmq::recv_flags::dontwait)) {
+    in.kind = Kind::kWorker;
+    in.bytes = ToString(m);
+    return in;
+  }
+  PollNoEintr(items, 2, timeout);
   if ((items[0].revents & ZMQ_POLLIN) && impl_->rep.recv(m, zmq::recv_flags::dontwait)) {
     in.kind = Kind::kRequest;
     in.bytes = ToString(m);
@@ -178,6 +189,20 @@ std::optional<std::string> WorkerTransport::Request(const std::string& bytes,
 
 bool WorkerTransport::Send(const std::string& bytes) {
   return SendNoEintr(impl_->push, bytes, zmq::send_flags::none);
+}
+
+bool WorkerTransport::Send(std::string&& bytes) {
+  auto* held = new std::string(std::move(bytes));
+  // the message owns `held` from here: ZeroMQ's I/O thread deletes it after sending, and the
+  // message's destructor does when the send fails
+  zmq::message_t m(held->data(), held->size(), [](void*, void* hint) { delete static_cast<std::string*>(hint); },
+                   held);
+  try {
+    return impl_->push.send(m, zmq::send_flags::none).has_value();
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) throw;
+    return false;
+  }
 }
 
 std::optional<std::string> WorkerTransport::PollBroadcast(std::chrono::milliseconds timeout) {

@@ -74,6 +74,9 @@ class WorkerTransport {
   std::optional<std::string> Request(const std::string& bytes, std::chrono::milliseconds timeout);
   // Queues a worker message; false when the queue stays full for send_timeout_ms.
   bool Send(const std::string& bytes);
+  // The same without copying: ZeroMQ takes `bytes` over and frees them once they are on the wire
+  // (on false they are gone; encode again to retry).
+  bool Send(std::string&& bytes);
   // Waits up to `timeout` for a broadcast; nullopt when none came.
   std::optional<std::string> PollBroadcast(std::chrono::milliseconds timeout);
 

@@ -202,8 +202,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     transport.Reply(common::EncodeHelloReply(r));
   };
 
+  common::WorkerMessageDecoded msg;  // reused: decoding refills its vectors in place
   const auto handle_worker = [&](const std::string& bytes) {
-    common::WorkerMessageDecoded msg;
     const std::string e = common::DecodeWorkerMessage(bytes, &task, msg);
     if (!e.empty()) {
       // cannot attribute a message that does not decode: count it under worker -1

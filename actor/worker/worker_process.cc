@@ -37,6 +37,9 @@ std::optional<common::ReplyDecoded> AskLearner(common::WorkerTransport& t, const
 }  // namespace
 
 int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* stop) {
+  // Inference batches are a few hundred rows at most: one intra-op thread is fastest, and
+  // LibTorch's default (one per core) makes N workers on N cores fight over every core.
+  torch::set_num_threads(1);
   common::WorkerTransport transport(cfg.connect, cfg.transport);
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(cfg.connect_deadline_s));
@@ -102,6 +105,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   Clock::time_point paused_since{};
   std::optional<std::string> pushed_back;  // a broadcast received while pausing
   std::string stop_reason = "local stop";
+  double step_s = 0.0, encode_s = 0.0, send_s = 0.0;  // where the loop's time goes
+  const Clock::time_point loop_start = Clock::now();
   const auto flush = [&](bool force) {
     if (pending.empty()) return;
     const bool due = force || pending_transitions >= cfg.flush_transitions ||
@@ -113,16 +118,27 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     int64_t n = 0;
     for (const auto& e : pending) n += static_cast<int64_t>(e.transitions.size());
     m.sent_transitions_total = sent_total + n;
-    if (transport.Send(common::EncodeRollout(m, pending))) {
+    const auto t0 = Clock::now();
+    std::string bytes = common::EncodeRollout(m, pending, &hello.spec);
+    const auto t1 = Clock::now();
+    const bool sent = transport.Send(std::move(bytes));
+    encode_s += std::chrono::duration<double>(t1 - t0).count();
+    send_s += std::chrono::duration<double>(Clock::now() - t1).count();
+    if (sent) {
       sent_total += n;
       ++batch_seq;
       pending.clear();
       pending_transitions = 0;
     }
   };
+  Clock::time_point last_poll{};
   while (!stopping && !(stop && stop->load())) {
-    // newest weights and control messages, between steps only
-    while (true) {
+    // newest weights and control messages, between steps only; a look costs a system call, so
+    // at most one per millisecond (a decision round takes ~0.1 ms)
+    const Clock::time_point now = Clock::now();
+    const bool look = pushed_back || now - last_poll >= milliseconds(1);
+    if (look) last_poll = now;
+    while (look) {
       std::optional<std::string> b;
       if (pushed_back) {
         b = std::move(pushed_back);
@@ -220,7 +236,9 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
 
     // one decision round over every env
     finished.clear();
+    const auto ts = Clock::now();
     worker.Step(finished);
+    step_s += std::chrono::duration<double>(Clock::now() - ts).count();
     for (FinishedEpisode& f : finished) {
       if (pending.empty()) first_pending = Clock::now();
       common::EpisodeRecord r;
@@ -247,6 +265,11 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       {wc.worker_id, sent_total, versions_received, worker.policy_version(), dropped_buffer, first_version}));
   spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer",
                wc.worker_id, stop_reason, sent_total, dropped_buffer);
+  const double loop_s = std::max(1e-9, std::chrono::duration<double>(Clock::now() - loop_start).count());
+  spdlog::info("worker {}: time: stepping {:.0f}%, encoding {:.0f}%, sending {:.0f}%, the rest (control, "
+               "pauses) {:.0f}%",
+               wc.worker_id, 100 * step_s / loop_s, 100 * encode_s / loop_s, 100 * send_s / loop_s,
+               100 * (loop_s - step_s - encode_s - send_s) / loop_s);
   return 0;
 }
 

@@ -18,7 +18,7 @@ struct WorkerProcessConfig {
   std::string connect = "tcp://127.0.0.1:5555";  // the learner's address
   int worker_id = -1;                 // -1: the learner assigns one
   double connect_deadline_s = 60.0;   // give up when the learner does not answer for this long
-  int flush_transitions = 256;        // push a batch once this many transitions are pending
+  int flush_transitions = 512;        // push a batch once this many transitions are pending
   int flush_ms = 200;                 // ... or this long after the first pending episode
   int64_t max_pending_transitions = 200000;  // bounded outgoing buffer; beyond it, drop + count
   double heartbeat_s = 1.0;           // heartbeat period

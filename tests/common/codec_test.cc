@@ -122,26 +122,83 @@ TEST(CodecTest, RolloutRoundTripsEveryField) {
   }
 }
 
-TEST(CodecTest, NextObservationsTravelOnceWhenTheSuccessorHasThem) {
+TEST(CodecTest, StatesAndObservationsTravelOnce) {
+  // as MacroEnv emits them: obs is the agent's block of the state, and a transition that ends
+  // where the agent's next one starts has that one's state as its next state
   RolloutMessage m = Rollout();
-  auto& ts = m.episodes[0].transitions;
-  // make transition (agent 0, seq 0) end where (agent 0, seq 1) starts, as MacroEnv emits them
-  ts[0].next_obs = ts[1].obs;
-  ts[0].next_state = ts[1].state;
-  const std::string bytes = EncodeRollout(m);
-  EXPECT_LT(bytes.size(), EncodeRollout(Rollout()).size());
-  WorkerMessageDecoded d;
   const TaskSpec spec = Spec();
-  ASSERT_EQ(DecodeWorkerMessage(bytes, &spec, d), "");
-  const auto& back = d.rollout->episodes[0].transitions;
-  EXPECT_EQ(back[0].next_obs, ts[1].obs);
-  EXPECT_EQ(back[0].next_state, ts[1].state);
-  EXPECT_EQ(back[1].next_obs, ts[1].next_obs);
-  // a claimed successor that is not there is rejected
+  for (MacroTransition& t : m.episodes[0].transitions) {
+    const AgentTaskSpec& a = spec.agents[t.agent];
+    t.state = {1, 2, 3, 4, 5};
+    t.state[0] += static_cast<float>(t.start_t);
+    t.next_state = t.state;
+    t.next_state[0] += static_cast<float>(t.duration);
+    t.obs.assign(t.state.begin() + a.obs_offset, t.state.begin() + a.obs_offset + a.obs_dim);
+    t.next_obs.assign(t.next_state.begin() + a.obs_offset, t.next_state.begin() + a.obs_offset + a.obs_dim);
+  }
+  const std::string compact = EncodeRollout(m, &spec);
+  const std::string full = EncodeRollout(m);
+  EXPECT_LT(compact.size(), full.size());
   v1::WorkerMessage w;
-  ASSERT_TRUE(w.ParseFromString(bytes));
-  w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(1)->set_seq(5);
-  EXPECT_NE(DecodeWorkerMessage(w.SerializeAsString(), &spec, d).find("successor"), std::string::npos);
+  ASSERT_TRUE(w.ParseFromString(compact));
+  const v1::Episode& pe = w.rollout().episodes(0);
+  // start times 0, 3 (agent 0 and 1 alike), end time 6: three distinct states
+  EXPECT_EQ(pe.states().shape(0), 3);
+  EXPECT_EQ(pe.obs().shape(0), 0);
+  for (const std::string& bytes : {compact, full}) {
+    WorkerMessageDecoded d;
+    ASSERT_EQ(DecodeWorkerMessage(bytes, &spec, d), "");
+    const auto& back = d.rollout->episodes[0].transitions;
+    ASSERT_EQ(back.size(), m.episodes[0].transitions.size());
+    for (size_t k = 0; k < back.size(); ++k) {
+      const MacroTransition& t = m.episodes[0].transitions[k];
+      EXPECT_EQ(back[k].obs, t.obs);
+      EXPECT_EQ(back[k].next_obs, t.next_obs);
+      EXPECT_EQ(back[k].state, t.state);
+      EXPECT_EQ(back[k].next_state, t.next_state);
+    }
+  }
+  // a state row that is not there is rejected
+  w.mutable_rollout()->mutable_episodes(0)->set_next_state_row(1, 3);
+  WorkerMessageDecoded d;
+  EXPECT_NE(DecodeWorkerMessage(w.SerializeAsString(), &spec, d).find("state row"), std::string::npos);
+}
+
+TEST(CodecTest, EvaluationEpisodesTravelWithoutTransitionsAndDecodesReuseTheOutput) {
+  RolloutMessage m = Rollout();
+  EpisodeRecord eval = m.episodes[0];
+  eval.transitions.clear();
+  eval.stats.evaluation = true;
+  eval.stats.episode_id = 10;
+  m.episodes.push_back(eval);
+  const TaskSpec spec = Spec();
+  WorkerMessageDecoded d;
+  // with and without the spec at the encoder; into a fresh and into a used output
+  for (const TaskSpec* at_encoder : {&spec, static_cast<const TaskSpec*>(nullptr), &spec}) {
+    ASSERT_EQ(DecodeWorkerMessage(EncodeRollout(m, at_encoder), &spec, d), "");
+    ASSERT_TRUE(d.rollout);
+    ASSERT_EQ(d.rollout->episodes.size(), 2u);
+    EXPECT_EQ(d.rollout->episodes[0].transitions.size(), 4u);
+    EXPECT_FALSE(d.rollout->episodes[0].stats.evaluation);
+    EXPECT_TRUE(d.rollout->episodes[1].transitions.empty());
+    EXPECT_TRUE(d.rollout->episodes[1].stats.evaluation);
+    EXPECT_EQ(d.rollout->episodes[1].stats.episode_id, 10);
+  }
+  // a smaller rollout into the used output leaves nothing of the bigger one behind
+  m.episodes.resize(1);
+  m.episodes[0].transitions.resize(1);
+  ASSERT_EQ(DecodeWorkerMessage(EncodeRollout(m, &spec), &spec, d), "");
+  ASSERT_EQ(d.rollout->episodes.size(), 1u);
+  EXPECT_EQ(d.rollout->episodes[0].transitions.size(), 1u);
+  // a heartbeat into the used output is a heartbeat only
+  ASSERT_EQ(DecodeWorkerMessage(EncodeHeartbeat({4, 12, 300, 9000}), &spec, d), "");
+  EXPECT_FALSE(d.rollout);
+  EXPECT_TRUE(d.heartbeat);
+}
+
+TEST(CodecTest, ARolloutNeedsTheSpec) {
+  WorkerMessageDecoded d;
+  EXPECT_NE(DecodeWorkerMessage(EncodeRollout(Rollout()), nullptr, d).find("spec"), std::string::npos);
 }
 
 TEST(CodecTest, ControlMessagesRoundTrip) {
@@ -214,45 +271,63 @@ std::vector<BadCase> BadCases() {
   c.push_back({"garbage", std::string("\xff\xff\xff\xff\x0f", 5), "parse"});
   c.push_back({"empty", "", "schema version 0"});
   c.push_back({"wrong_schema", Tampered([](v1::WorkerMessage& w) { w.set_schema_version(99); }), "schema version 99"});
-  c.push_back({"wrong_obs_dims", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->mutable_obs()->set_shape(0, 7);
+  c.push_back({"wrong_state_dims", Tampered([](v1::WorkerMessage& w) {
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_states()->set_shape(1, 7);
+               }), "states: shape"});
+  c.push_back({"wrong_obs_length", Tampered([](v1::WorkerMessage& w) {
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_obs()->set_shape(0, 7);
                }), "obs: shape"});
   c.push_back({"data_size", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->mutable_state()->mutable_data()->append("x");
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_states()->mutable_data()->append("x");
                }), "data size"});
   c.push_back({"wrong_dtype", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(1)->mutable_action()->set_dtype(v1::DTYPE_FLOAT64);
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_actions()->set_dtype(v1::DTYPE_FLOAT64);
                }), "dtype"});
   c.push_back({"nan_obs", Tampered([](v1::WorkerMessage& w) {
                  const float nan = std::numeric_limits<float>::quiet_NaN();
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(2)->mutable_next_obs()->mutable_data()->replace(0, 4, reinterpret_cast<const char*>(&nan), 4);
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_obs()->mutable_data()->replace(8, 4, reinterpret_cast<const char*>(&nan), 4);
+               }), "non-finite"});
+  c.push_back({"inf_state", Tampered([](v1::WorkerMessage& w) {
+                 const float inf = std::numeric_limits<float>::infinity();
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_states()->mutable_data()->replace(4, 4, reinterpret_cast<const char*>(&inf), 4);
                }), "non-finite"});
   c.push_back({"nan_reward", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->set_reward(std::nan(""));
+                 w.mutable_rollout()->mutable_episodes(0)->set_reward(0, std::nan(""));
                }), "non-finite"});
   c.push_back({"inf_return", Tampered([](v1::WorkerMessage& w) {
                  w.mutable_rollout()->mutable_episodes(0)->mutable_stats()->set_returns(0, std::numeric_limits<double>::infinity());
                }), "non-finite"});
   c.push_back({"agent_out_of_range", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->set_agent(5);
+                 w.mutable_rollout()->mutable_episodes(0)->set_agent(0, 5);
                }), "agent index"});
   c.push_back({"zero_duration", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->set_duration(0);
+                 w.mutable_rollout()->mutable_episodes(0)->set_duration(0, 0);
                }), "duration"});
   c.push_back({"gamma_pow", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->set_gamma_pow(1.5);
+                 w.mutable_rollout()->mutable_episodes(0)->set_gamma_pow(0, 1.5);
                }), "gamma_pow"});
   c.push_back({"reason_unset", Tampered([](v1::WorkerMessage& w) {
-                 w.mutable_rollout()->mutable_episodes(0)->mutable_transitions(0)->set_reason(v1::END_REASON_UNSPECIFIED);
+                 w.mutable_rollout()->mutable_episodes(0)->set_reason(0, v1::END_REASON_UNSPECIFIED);
                }), "reason"});
+  c.push_back({"short_column", Tampered([](v1::WorkerMessage& w) {
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_log_prob()->RemoveLast();
+               }), "column log_prob"});
+  c.push_back({"negative_row", Tampered([](v1::WorkerMessage& w) {
+                 w.mutable_rollout()->mutable_episodes(0)->set_state_row(2, -1);
+               }), "state row"});
   c.push_back({"stats_mismatched_spec", Tampered([](v1::WorkerMessage& w) {
                  w.mutable_rollout()->mutable_episodes(0)->mutable_stats()->add_returns(0.0);
                }), "sized for the task"});
+  c.push_back({"huge_count", Tampered([](v1::WorkerMessage& w) {
+                 w.mutable_rollout()->mutable_episodes(0)->set_num_transitions(2000);
+               }), "more transitions"});
   c.push_back({"huge_repeated", Tampered([](v1::WorkerMessage& w) {
                  auto* ep = w.mutable_rollout()->mutable_episodes(0);
-                 const auto t = ep->transitions(0);
-                 for (int k = 0; k < 2000; ++k) *ep->add_transitions() = t;
-               }), "more transitions"});
+                 for (int k = 0; k < 2000; ++k) ep->add_reward(0.0);
+               }), "column reward"});
+  c.push_back({"too_many_states", Tampered([](v1::WorkerMessage& w) {
+                 w.mutable_rollout()->mutable_episodes(0)->mutable_states()->set_shape(0, 1000);
+               }), "more rows"});
   return c;
 }
 
