@@ -24,6 +24,8 @@
 #include <torch/torch.h>
 
 #include "actor/worker/rollout_worker.h"
+#include "common/curve.h"
+#include "common/transport.h"
 #include "actor/worker/worker_process.h"
 #include "learner/checkpoint.h"
 #include "learner/server.h"
@@ -75,6 +77,14 @@ void SaveResolvedConfig(const RunConfig& rc, const std::string& run_dir) {
   for (const auto& [k, v] : rc.resolved) out << k << '=' << v << '\n';
 }
 
+// The learner's CURVE settings. Binding an address other machines can reach needs CURVE
+// (--curve-secret + --curve-allow) or an explicit --insecure.
+struct SecurityFlags {
+  std::string curve_secret;  // the learner's .key file
+  std::string curve_allow;   // a .pub file or a directory of them
+  bool insecure = false;
+};
+
 struct TrainFlags {
   std::string config;
   int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -82,13 +92,15 @@ struct TrainFlags {
   std::string bind;
   bool resume = false;
   bool dry_run = false;
+  SecurityFlags security;
   std::vector<std::string> overrides;
 };
 
 // Local worker processes: fork + exec of this binary's `worker` command; restarted when one dies.
 class LocalWorkers {
  public:
-  LocalWorkers(std::string connect, int n) : connect_(std::move(connect)) {
+  LocalWorkers(std::string connect, int n, std::vector<std::string> extra_args = {})
+      : connect_(std::move(connect)), extra_args_(std::move(extra_args)) {
     for (int i = 0; i < n; ++i) Start(i);
   }
   ~LocalWorkers() { StopAll(); }
@@ -134,8 +146,10 @@ class LocalWorkers {
     const pid_t pid = ::fork();
     if (pid == 0) {
       const std::string wid = std::to_string(id);
-      execl(exe.c_str(), "macmappo", "worker", "--connect", connect_.c_str(), "--worker-id", wid.c_str(),
-            static_cast<char*>(nullptr));
+      std::vector<const char*> argv = {"macmappo", "worker", "--connect", connect_.c_str(), "--worker-id", wid.c_str()};
+      for (const std::string& a : extra_args_) argv.push_back(a.c_str());
+      argv.push_back(nullptr);
+      execv(exe.c_str(), const_cast<char* const*>(argv.data()));
       _exit(127);
     }
     if (pid < 0) throw std::runtime_error("fork failed for worker " + std::to_string(id));
@@ -143,6 +157,7 @@ class LocalWorkers {
   }
 
   std::string connect_;
+  std::vector<std::string> extra_args_;
   std::map<int, pid_t> pids_;
   int restarts_ = 0;
 };
@@ -162,6 +177,39 @@ std::string DefaultRunDir(const RunConfig& rc) {
   std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", std::localtime(&t));
   return "runs/" + rc.scenario + "_" + (rc.macro.primitive ? "primitive" : "macro") + "_" + stamp + "_" +
          std::to_string(::getpid());
+}
+
+void ApplyLearnerSecurity(const std::string& bind, const SecurityFlags& f, common::TransportConfig& t) {
+  if (f.curve_secret.empty() != f.curve_allow.empty()) {
+    throw std::invalid_argument("--curve-secret and --curve-allow go together (the learner's key file, and the "
+                                "workers' .pub file or a directory of them)");
+  }
+  if (!f.curve_secret.empty()) {
+    if (f.insecure) throw std::invalid_argument("--insecure and --curve-secret contradict each other");
+    const common::CurveKeyPair k = common::ReadCurveSecretFile(f.curve_secret);
+    t.curve.public_key = k.public_key;
+    t.curve.secret_key = k.secret_key;
+    t.curve.allowed_keys = common::ReadCurveAllowList(f.curve_allow);
+    spdlog::info("learner: CURVE on, {} worker key(s) allowed", t.curve.allowed_keys.size());
+    return;
+  }
+  if (common::IsLocalAddress(bind)) return;
+  if (!f.insecure) {
+    throw std::invalid_argument("--bind " + bind + " can be reached from other machines: give --curve-secret FILE "
+                                "and --curve-allow PATH (keys from `macmappo keygen`), or --insecure to accept "
+                                "unauthenticated workers (allowed without either: 127.x.x.x, localhost, ipc://)");
+  }
+  spdlog::warn("learner: --insecure: {} accepts data from anyone who can reach it, unauthenticated and unencrypted",
+               bind);
+}
+
+void AddSecurityOptions(CLI::App* cmd, SecurityFlags& f) {
+  cmd->add_option("--curve-secret", f.curve_secret, "The learner's CURVE key file (macmappo keygen)")
+      ->envname("MACMAPPO_CURVE_SECRET");
+  cmd->add_option("--curve-allow", f.curve_allow, "Workers allowed in: a .pub file or a directory of .pub files")
+      ->envname("MACMAPPO_CURVE_ALLOW");
+  cmd->add_flag("--insecure", f.insecure, "Bind a non-loopback address without CURVE (warns)")
+      ->envname("MACMAPPO_INSECURE");
 }
 
 int RunTrain(const TrainFlags& f) {
@@ -187,13 +235,25 @@ int RunTrain(const TrainFlags& f) {
                rc.macro.primitive ? "primitive" : "macro", f.workers, rc.server.num_envs_per_worker,
                rc.server.env_steps_budget, rc.server.run_dir);
   for (const auto& [k, v] : rc.resolved) spdlog::debug("config {}={}", k, v);
+  ApplyLearnerSecurity(rc.server.bind, f.security, rc.server.transport);
+  std::vector<std::string> worker_args;
+  if (rc.server.transport.curve.enabled()) {
+    // the local workers get a key pair of their own, allowed next to the listed ones
+    const fs::path keys = fs::path(rc.server.run_dir) / "keys";
+    const common::CurveKeyPair local = common::GenerateCurveKeyPair();
+    common::WriteCurveKeyFiles((keys / "local_workers").string(), local, true);
+    common::WriteCurvePublicFile((keys / "learner.pub").string(), rc.server.transport.curve.public_key);
+    rc.server.transport.curve.allowed_keys.push_back(local.public_key);
+    worker_args = {"--curve-secret", (keys / "local_workers.key").string(), "--curve-server",
+                   (keys / "learner.pub").string()};
+  }
   InstallSignalHandlers();
   std::string connect = rc.server.bind;
   if (connect.rfind("tcp://0.0.0.0:", 0) == 0) connect = "tcp://127.0.0.1:" + connect.substr(14);
   std::unique_ptr<LocalWorkers> workers;
   bool training = true;
   const auto tick = [&] {
-    if (!workers) workers = std::make_unique<LocalWorkers>(connect, f.workers);
+    if (!workers) workers = std::make_unique<LocalWorkers>(connect, f.workers, worker_args);
     workers->Reap(training);
   };
   const int rc_code = learner::RunLearnerServer(rc.task, rc.learner, rc.server, tick, &g_stop);
@@ -211,6 +271,7 @@ struct LearnerFlags {
   std::string config;
   bool resume = false;
   int expected_workers = 0;
+  SecurityFlags security;
   std::vector<std::string> overrides;
 };
 
@@ -227,6 +288,7 @@ int RunLearner(const LearnerFlags& f) {
   rc.server.bind = f.bind;
   rc.server.expected_workers = f.expected_workers;
   rc.SetPacing(f.expected_workers);
+  ApplyLearnerSecurity(f.bind, f.security, rc.server.transport);
   SaveResolvedConfig(rc, f.run_dir);
   InstallSignalHandlers();
   return learner::RunLearnerServer(rc.task, rc.learner, rc.server, nullptr, &g_stop);
@@ -460,6 +522,19 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
     p->callback([pf, &exit_code] { exit_code = RunPipelineBench(*pf); });
   }
 
+  // keygen
+  auto kf = std::make_shared<std::pair<std::string, bool>>();  // prefix, force
+  CLI::App* keygen = app.add_subcommand("keygen", "Write a CURVE key pair: PREFIX.key (secret, 0600) and PREFIX.pub");
+  keygen->add_option("--out", kf->first, "Path prefix, e.g. keys/worker1")->required();
+  keygen->add_flag("--force", kf->second, "Overwrite existing files");
+  keygen->callback([kf, &exit_code] {
+    const common::CurveKeyPair k = common::GenerateCurveKeyPair();
+    common::WriteCurveKeyFiles(kf->first, k, kf->second);
+    std::printf("wrote %s.key (secret, keep it on this machine) and %s.pub (public: %s)\n", kf->first.c_str(),
+                kf->first.c_str(), k.public_key.c_str());
+    exit_code = 0;
+  });
+
   // train
   auto tf = std::make_shared<TrainFlags>();
   CLI::App* train = app.add_subcommand(
@@ -472,6 +547,7 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   train->add_option("--bind", tf->bind, "Learner address (default: a free tcp://127.0.0.1 port)");
   train->add_flag("--resume", tf->resume, "Continue the run in --run-dir from its newest checkpoint");
   train->add_flag("--dry-run", tf->dry_run, "Validate the configuration, print it resolved, and exit");
+  AddSecurityOptions(train, tf->security);
   train->add_option("overrides", tf->overrides,
                     "key=value settings: scenario, scenario parameters, macro, learner and runtime keys "
                     "(e.g. scenario=simple_spread N=3 mode=macro env_steps=2000000 lr=7e-4)");
@@ -486,6 +562,7 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   learner_cmd->add_option("--run-dir", lf->run_dir, "Run directory")->required()->envname("MACMAPPO_RUN_DIR");
   learner_cmd->add_option("--config", lf->config, "key=value config file (see configs/)")->envname("MACMAPPO_CONFIG");
   learner_cmd->add_flag("--resume", lf->resume, "Continue from the newest checkpoint in --run-dir");
+  AddSecurityOptions(learner_cmd, lf->security);
   learner_cmd->add_option("--expected-workers", lf->expected_workers,
                           "Workers that will join (splits evaluation episodes; 0: those registered)")
       ->capture_default_str();
@@ -512,7 +589,22 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   worker->add_option("--flush-ms", wf->flush_ms, "... or this long after the first pending episode [ms]")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));
-  worker->callback([wf, &exit_code] {
+  auto wsec = std::make_shared<std::pair<std::string, std::string>>();  // key file, learner's .pub
+  worker->add_option("--curve-secret", wsec->first, "This worker's CURVE key file (macmappo keygen)")
+      ->envname("MACMAPPO_CURVE_SECRET");
+  worker->add_option("--curve-server", wsec->second, "The learner's CURVE public key file (.pub)")
+      ->envname("MACMAPPO_CURVE_SERVER");
+  worker->callback([wf, wsec, &exit_code] {
+    if (wsec->first.empty() != wsec->second.empty()) {
+      throw std::invalid_argument("--curve-secret and --curve-server go together (this worker's key file, and "
+                                  "the learner's .pub file)");
+    }
+    if (!wsec->first.empty()) {
+      const common::CurveKeyPair k = common::ReadCurveSecretFile(wsec->first);
+      wf->transport.curve.public_key = k.public_key;
+      wf->transport.curve.secret_key = k.secret_key;
+      wf->transport.curve.server_key = common::ReadCurvePublicFile(wsec->second);
+    }
     InstallSignalHandlers();
     exit_code = actor::RunWorkerProcess(*wf, &g_stop);
   });

@@ -4,6 +4,7 @@ find_package(cppzmq REQUIRED)
 macmappo_add_library(common
   check.cc
   codec.cc
+  curve.cc
   kv.cc
   policy_config.cc
   policy_overrides.cc

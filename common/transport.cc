@@ -1,9 +1,18 @@
 #include "common/transport.h"
 
+#include <unistd.h>
+
+#include <atomic>
 #include <cerrno>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <set>
 #include <stdexcept>
+#include <thread>
 #include <zmq.hpp>
 
+#include "common/curve.h"
 #include "common/kv.h"
 
 namespace macmappo::common {
@@ -14,6 +23,13 @@ void TransportConfig::Validate() const {
   if (linger_ms < 0) throw std::invalid_argument("linger_ms must be >= 0");
   if (send_timeout_ms < 0) throw std::invalid_argument("send_timeout_ms must be >= 0");
   if (max_message_bytes < 1024) throw std::invalid_argument("max_message_bytes must be >= 1024");
+  if (curve.enabled()) {
+    if (!CurveAvailable()) throw std::invalid_argument("CURVE keys were given, but this libzmq has no CURVE");
+    CheckZ85Key(curve.public_key, "curve public key");
+    CheckZ85Key(curve.secret_key, "curve secret key");
+    if (!curve.server_key.empty()) CheckZ85Key(curve.server_key, "the learner's curve public key");
+    for (const std::string& k : curve.allowed_keys) CheckZ85Key(k, "allowed worker key");
+  }
 }
 
 Endpoints DeriveEndpoints(const std::string& address) {
@@ -35,6 +51,13 @@ Endpoints DeriveEndpoints(const std::string& address) {
   }
   bad("unknown scheme");
   return {};
+}
+
+bool IsLocalAddress(const std::string& address) {
+  if (address.rfind("ipc://", 0) == 0 || address.rfind("inproc://", 0) == 0) return true;
+  if (address.rfind("tcp://", 0) != 0) return false;
+  const std::string host = address.substr(6, address.rfind(':') - 6);
+  return host.rfind("127.", 0) == 0 || host == "localhost" || host == "[::1]";
 }
 
 namespace {
@@ -73,22 +96,152 @@ void PollNoEintr(zmq::pollitem_t* items, size_t n, std::chrono::milliseconds tim
 
 std::string ToString(const zmq::message_t& m) { return std::string(static_cast<const char*>(m.data()), m.size()); }
 
+// The process's ZAP handler (RFC 27): a thread answering libzmq's authentication requests on
+// inproc://zeromq.zap.01 for every CURVE server socket of this process. Each LearnerTransport
+// registers its allow-list under a domain of its own; a request for an unknown domain, another
+// mechanism or an unlisted key is refused (status 400).
+class ZapHandler {
+ public:
+  static ZapHandler& Get() {
+    static ZapHandler h;
+    return h;
+  }
+  std::string Register(const std::vector<std::string>& z85_keys) {
+    std::lock_guard<std::mutex> lock(mu_);
+    const std::string domain = "macmappo." + std::to_string(next_domain_++);
+    std::set<std::string>& keys = domains_[domain];
+    for (const std::string& k : z85_keys) {
+      uint8_t raw[32];
+      if (zmq_z85_decode(raw, k.c_str()) != nullptr) keys.insert(std::string(reinterpret_cast<char*>(raw), 32));
+    }
+    return domain;
+  }
+  void Unregister(const std::string& domain) {
+    std::lock_guard<std::mutex> lock(mu_);
+    domains_.erase(domain);
+  }
+
+ private:
+  ZapHandler() : ctx_(SharedContext()), rep_(ctx_, zmq::socket_type::rep) {
+    rep_.set(zmq::sockopt::linger, 0);
+    rep_.bind("inproc://zeromq.zap.01");
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~ZapHandler() {
+    stop_.store(true);
+    thread_.join();
+  }
+  bool Allowed(const std::string& domain, const std::string& mechanism, const std::string& key) {
+    std::lock_guard<std::mutex> lock(mu_);
+    const auto it = domains_.find(domain);
+    return mechanism == "CURVE" && it != domains_.end() && it->second.count(key) > 0;
+  }
+  void Run() {
+    while (!stop_.load()) {
+      zmq::pollitem_t item{rep_.handle(), 0, ZMQ_POLLIN, 0};
+      PollNoEintr(&item, 1, std::chrono::milliseconds(100));
+      if (!(item.revents & ZMQ_POLLIN)) continue;
+      std::vector<std::string> frames;
+      zmq::message_t m;
+      do {
+        if (!rep_.recv(m, zmq::recv_flags::dontwait)) break;
+        frames.push_back(ToString(m));
+      } while (m.more());
+      // version, request id, domain, address, routing id, mechanism, credentials...
+      const bool ok = frames.size() >= 7 && frames[0] == "1.0" && Allowed(frames[2], frames[5], frames[6]);
+      const std::string request_id = frames.size() > 1 ? frames[1] : "";
+      const std::string reply[] = {"1.0", request_id, ok ? "200" : "400", ok ? "OK" : "key not allowed", "", ""};
+      for (size_t i = 0; i < 6; ++i) {
+        rep_.send(zmq::buffer(reply[i]), i + 1 < 6 ? zmq::send_flags::sndmore : zmq::send_flags::none);
+      }
+    }
+  }
+
+  zmq::context_t& ctx_;
+  zmq::socket_t rep_;
+  std::mutex mu_;
+  std::map<std::string, std::set<std::string>> domains_;
+  int next_domain_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// A socket's event monitor: libzmq pushes events to an inproc PAIR that Drain() reads.
+class Monitor {
+ public:
+  Monitor(zmq::context_t& ctx, zmq::socket_t& s) : pair_(ctx, zmq::socket_type::pair) {
+    static std::atomic<int> next{0};
+    const std::string ep = "inproc://macmappo.monitor." + std::to_string(::getpid()) + "." + std::to_string(next++);
+    const int events = ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_HANDSHAKE_FAILED_AUTH |
+                       ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL | ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
+                       ZMQ_EVENT_DISCONNECTED;
+    if (zmq_socket_monitor(s.handle(), ep.c_str(), events) != 0) {
+      throw std::runtime_error("cannot monitor a socket: " + std::string(zmq_strerror(zmq_errno())));
+    }
+    pair_.set(zmq::sockopt::linger, 0);
+    pair_.connect(ep);
+  }
+  // Calls f(event, value) for every queued event.
+  template <typename F>
+  void Drain(F f) {
+    zmq::message_t head, addr;
+    while (pair_.recv(head, zmq::recv_flags::dontwait)) {
+      if (head.more()) (void)pair_.recv(addr, zmq::recv_flags::dontwait);
+      if (head.size() < 6) continue;
+      uint16_t event = 0;
+      uint32_t value = 0;
+      std::memcpy(&event, head.data(), 2);
+      std::memcpy(&value, static_cast<const char*>(head.data()) + 2, 4);
+      f(event, value);
+    }
+  }
+
+ private:
+  zmq::socket_t pair_;
+};
+
+void SetCurveServer(zmq::socket_t& s, const CurveConfig& c, const std::string& domain) {
+  s.set(zmq::sockopt::curve_server, true);
+  s.set(zmq::sockopt::curve_secretkey, c.secret_key);
+  s.set(zmq::sockopt::zap_domain, domain);
+}
+
+void SetCurveClient(zmq::socket_t& s, const CurveConfig& c) {
+  if (!c.enabled()) return;
+  s.set(zmq::sockopt::curve_serverkey, c.server_key);
+  s.set(zmq::sockopt::curve_publickey, c.public_key);
+  s.set(zmq::sockopt::curve_secretkey, c.secret_key);
+}
+
 }  // namespace
 
 struct LearnerTransport::Impl {
   zmq::context_t& ctx = SharedContext();
+  std::string zap_domain;  // registered with the ZAP handler while CURVE is on
   zmq::socket_t pull{ctx, zmq::socket_type::pull};
   zmq::socket_t pub{ctx, zmq::socket_type::pub};
   zmq::socket_t rep{ctx, zmq::socket_type::rep};
+  std::vector<std::unique_ptr<Monitor>> monitors;
+  Stats stats;
+
+  ~Impl() {
+    if (!zap_domain.empty()) ZapHandler::Get().Unregister(zap_domain);
+  }
 };
 
 LearnerTransport::LearnerTransport(const std::string& bind_address, const TransportConfig& c)
     : impl_(std::make_unique<Impl>()) {
   c.Validate();
+  if (c.curve.enabled() && c.curve.allowed_keys.empty()) {
+    throw std::invalid_argument("CURVE is on but no worker key is allowed (give an allow-list)");
+  }
   const Endpoints ep = DeriveEndpoints(bind_address);
+  if (c.curve.enabled()) impl_->zap_domain = ZapHandler::Get().Register(c.curve.allowed_keys);
   for (zmq::socket_t* s : {&impl_->pull, &impl_->pub, &impl_->rep}) {
     SetCommon(*s, c);
     s->set(zmq::sockopt::maxmsgsize, c.max_message_bytes);
+    if (c.curve.enabled()) SetCurveServer(*s, c.curve, impl_->zap_domain);
+    impl_->monitors.push_back(std::make_unique<Monitor>(impl_->ctx, *s));
   }
   Bind(impl_->pull, ep.rollouts);
   Bind(impl_->pub, ep.weights);
@@ -96,6 +249,22 @@ LearnerTransport::LearnerTransport(const std::string& bind_address, const Transp
 }
 
 LearnerTransport::~LearnerTransport() = default;
+
+LearnerTransport::Stats LearnerTransport::stats() {
+  for (auto& m : impl_->monitors) {
+    m->Drain([&](uint16_t event, uint32_t) {
+      switch (event) {
+        case ZMQ_EVENT_HANDSHAKE_SUCCEEDED: ++impl_->stats.connections; break;
+        case ZMQ_EVENT_HANDSHAKE_FAILED_AUTH: ++impl_->stats.auth_denied; break;
+        case ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL:
+        case ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL: ++impl_->stats.handshake_failed; break;
+        case ZMQ_EVENT_DISCONNECTED: ++impl_->stats.disconnects; break;
+        default: break;
+      }
+    });
+  }
+  return impl_->stats;
+}
 
 LearnerTransport::Incoming LearnerTransport::Poll(std::chrono::milliseconds timeout) {
   zmq::pollitem_t items[] = {{impl_->rep.handle(), 0, ZMQ_POLLIN, 0},
@@ -150,10 +319,13 @@ struct WorkerTransport::Impl {
   zmq::socket_t push{ctx, zmq::socket_type::push};
   zmq::socket_t sub{ctx, zmq::socket_type::sub};
   std::unique_ptr<zmq::socket_t> req;
+  std::unique_ptr<Monitor> push_monitor;
+  std::string refusal;
 
   void NewReq() {
     req = std::make_unique<zmq::socket_t>(ctx, zmq::socket_type::req);
     SetCommon(*req, config);
+    SetCurveClient(*req, config.curve);
     req->connect(ep.requests);
   }
 };
@@ -163,8 +335,14 @@ WorkerTransport::WorkerTransport(const std::string& connect_address, const Trans
   c.Validate();
   impl_->config = c;
   impl_->ep = DeriveEndpoints(connect_address);
+  if (c.curve.enabled() && c.curve.server_key.empty()) {
+    throw std::invalid_argument("CURVE is on but the learner's public key is missing");
+  }
   SetCommon(impl_->push, c);
   SetCommon(impl_->sub, c);
+  SetCurveClient(impl_->push, c.curve);
+  SetCurveClient(impl_->sub, c.curve);
+  impl_->push_monitor = std::make_unique<Monitor>(impl_->ctx, impl_->push);
   impl_->push.connect(impl_->ep.rollouts);
   impl_->sub.set(zmq::sockopt::subscribe, "");
   impl_->sub.connect(impl_->ep.weights);
@@ -203,6 +381,19 @@ bool WorkerTransport::Send(std::string&& bytes) {
     if (e.num() != EINTR) throw;
     return false;
   }
+}
+
+std::string WorkerTransport::refusal() {
+  impl_->push_monitor->Drain([&](uint16_t event, uint32_t value) {
+    if (event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH) {
+      impl_->refusal = "the learner refused this worker's CURVE key (put its .pub in the learner's --curve-allow)";
+    } else if (event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL && value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH) {
+      impl_->refusal = impl_->config.curve.enabled()
+                           ? "the learner does not use CURVE, but this worker was given keys"
+                           : "the learner requires CURVE (give --curve-secret and --curve-server)";
+    }
+  });
+  return impl_->refusal;
 }
 
 std::optional<std::string> WorkerTransport::PollBroadcast(std::chrono::milliseconds timeout) {

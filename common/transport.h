@@ -12,8 +12,20 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace macmappo::common {
+
+// CURVE encryption and authentication (common/curve.h reads the keys). Off when secret_key is
+// empty. The learner is the CURVE server: it needs its own pair and the workers' public keys
+// (a ZAP handler lets only those in); a worker needs its own pair and the learner's public key.
+struct CurveConfig {
+  std::string public_key;                 // this side's pair, Z85
+  std::string secret_key;
+  std::string server_key;                 // worker: the learner's public key
+  std::vector<std::string> allowed_keys;  // learner: the workers allowed in
+  bool enabled() const { return !secret_key.empty(); }
+};
 
 // Socket options, set explicitly on every socket.
 struct TransportConfig {
@@ -22,6 +34,7 @@ struct TransportConfig {
   int linger_ms = 0;             // never block shutdown on unsent data
   int send_timeout_ms = 1000;    // PUSH / REP / PUB send timeout
   int64_t max_message_bytes = int64_t{256} << 20;  // learner sockets drop peers above this
+  CurveConfig curve;
 
   // Throws std::invalid_argument naming the bad field.
   void Validate() const;
@@ -38,7 +51,12 @@ struct Endpoints {
 // inproc://NAME). Throws std::invalid_argument naming the address and what is allowed.
 Endpoints DeriveEndpoints(const std::string& address);
 
-// The learner's sockets (bound).
+// True for addresses only this machine can reach: ipc://, inproc://, and tcp:// on 127.x.x.x,
+// localhost or [::1]. Anything else needs CURVE (or an explicit --insecure).
+bool IsLocalAddress(const std::string& address);
+
+// The learner's sockets (bound). With CURVE on, every socket is a CURVE server and only workers
+// whose public key is allowed complete a handshake (inproc:// has no handshake: in-process only).
 class LearnerTransport {
  public:
   // Binds all three sockets; throws std::runtime_error naming the endpoint when a bind fails.
@@ -57,6 +75,17 @@ class LearnerTransport {
   bool Reply(const std::string& bytes);
   // Publishes `bytes` under the one-letter `topic` ("w" weights, "s" stop).
   void Publish(const std::string& topic, const std::string& bytes);
+
+  // What the sockets' monitors and the ZAP handler saw, summed over the three sockets.
+  struct Stats {
+    int64_t connections = 0;       // peers whose handshake succeeded
+    int64_t auth_denied = 0;       // CURVE clients whose key is not on the allow-list
+    int64_t handshake_failed = 0;  // peers that failed the handshake otherwise (e.g. a plain
+                                   // client against CURVE, or garbage instead of ZMTP)
+    int64_t disconnects = 0;       // peers dropped or gone: closed, broke the protocol, or sent a
+                                   // message above max_message_bytes (never allocated)
+  };
+  Stats stats();
 
  private:
   struct Impl;
@@ -79,6 +108,10 @@ class WorkerTransport {
   bool Send(std::string&& bytes);
   // Waits up to `timeout` for a broadcast; nullopt when none came.
   std::optional<std::string> PollBroadcast(std::chrono::milliseconds timeout);
+  // Why the learner's handshakes fail for good ("" while none did): it refused this worker's
+  // CURVE key, or one side uses CURVE and the other does not.
+  std::string refusal();
+  bool refused() { return !refusal().empty(); }
 
  private:
   struct Impl;

@@ -4,6 +4,13 @@
 #   MACMAPPO_RUN      run directory name under the runs volume (default run)
 #   MACMAPPO_PORT     learner port P; P+1 and P+2 are used as well (default 5555)
 #   MACMAPPO_WORKERS  expected number of workers, for pacing and evaluation (default 2)
+#   MACMAPPO_KEYS     host directory with the CURVE keys, mounted read-only at /keys (default
+#                     ./keys next to this file): learner.key + learner.pub for the learner, and
+#                     workers/*.pub (allowed) plus workers/compose.key, the key the scaled workers
+#                     share. Make them with `macmappo keygen --out deploy/keys/learner` and
+#                     `macmappo keygen --out deploy/keys/workers/compose`, readable by uid 10001.
+#                     Without keys: MACMAPPO_CURVE_SECRET= MACMAPPO_WORKER_KEY= MACMAPPO_INSECURE=1
+#                     (the learner then warns: anyone who reaches the ports can send data).
 version: "3.8"
 
 services:
@@ -22,8 +29,13 @@ services:
       - /src/${MACMAPPO_CONFIG:-configs/simple_spread_macro.conf}
       - --expected-workers
       - "${MACMAPPO_WORKERS:-2}"
+    environment:
+      MACMAPPO_CURVE_SECRET: ${MACMAPPO_CURVE_SECRET-/keys/learner.key}
+      MACMAPPO_CURVE_ALLOW: ${MACMAPPO_CURVE_ALLOW-/keys/workers}
+      MACMAPPO_INSECURE: ${MACMAPPO_INSECURE:-0}
     volumes:
       - runs:/runs
+      - ${MACMAPPO_KEYS:-./keys}:/keys:ro
     ports:
       - "${MACMAPPO_PORT:-5555}-${MACMAPPO_PORT_LAST:-5557}:${MACMAPPO_PORT:-5555}-${MACMAPPO_PORT_LAST:-5557}"
     stop_signal: SIGINT
@@ -35,6 +47,10 @@ services:
       - learner
     environment:
       MACMAPPO_LEARNER: tcp://learner:${MACMAPPO_PORT:-5555}
+      MACMAPPO_CURVE_SECRET: ${MACMAPPO_WORKER_KEY-/keys/workers/compose.key}
+      MACMAPPO_CURVE_SERVER: ${MACMAPPO_LEARNER_PUB-/keys/learner.pub}
+    volumes:
+      - ${MACMAPPO_KEYS:-./keys}:/keys:ro
     command:
       - worker
     stop_signal: SIGINT

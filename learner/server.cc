@@ -114,6 +114,20 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   // a random id per process start, so workers notice a restarted learner and register again
   const uint64_t learner_id = std::random_device{}() * 4294967296ULL + std::random_device{}();
   Clock::time_point last_heartbeat{};
+  // strangers and broken peers, as the sockets' monitors saw them; warned about as they happen
+  common::LearnerTransport::Stats peers;
+  const auto report_transport = [&] {
+    const common::LearnerTransport::Stats s = transport.stats();
+    if (s.auth_denied > peers.auth_denied) {
+      spdlog::warn("learner: refused {} CURVE handshake(s): key not on the allow-list ({} in all)",
+                   s.auth_denied - peers.auth_denied, s.auth_denied);
+    }
+    if (s.handshake_failed > peers.handshake_failed) {
+      spdlog::warn("learner: {} peer(s) failed the handshake (not CURVE, wrong learner key, or not ZeroMQ; {} in all)",
+                   s.handshake_failed - peers.handshake_failed, s.handshake_failed);
+    }
+    peers = s;
+  };
   int next_worker_id = 0;
   common::WeightsMessage current;
   uint32_t eval_round = 0;
@@ -288,6 +302,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     if (Clock::now() - last_heartbeat >= std::chrono::seconds(1)) {
       transport.Publish("h", common::EncodeLearnerHeartbeat({learner_id, learner.counters().version}));
       last_heartbeat = Clock::now();
+      report_transport();
     }
     if (Clock::now() - last_tick >= std::chrono::milliseconds(100)) {
       last_tick = Clock::now();
@@ -434,12 +449,17 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     total.dropped_invalid += a.dropped_invalid;
     total.dropped_incomplete += a.dropped_incomplete + incomplete;
     total.invalid_messages += a.invalid_messages;
+    total.dropped_buffer += a.dropped_buffer;
   }
   acc["total"] = {{"sent", total.sent}, {"received", total.received}, {"accepted", total.accepted},
                   {"dropped_stale", total.dropped_stale}, {"dropped_invalid", total.dropped_invalid},
                   {"dropped_incomplete", total.dropped_incomplete}, {"invalid_messages", total.invalid_messages},
+                  {"dropped_buffer", total.dropped_buffer},
                   {"used", used}, {"pending_unused", learner.pending_transitions()},
                   {"unused_at_stop", total.unused_at_stop}};
+  report_transport();
+  acc["transport"] = {{"connections", peers.connections}, {"auth_denied", peers.auth_denied},
+                      {"handshake_failed", peers.handshake_failed}, {"disconnects", peers.disconnects}};
   acc["env_steps"] = learner.counters().env_steps;
   acc["updates"] = learner.counters().updates;
   acc["version"] = learner.counters().version;

@@ -40,6 +40,7 @@ macmappo_add_test(learner_test
 macmappo_add_test(common_test
   SOURCES
     common/codec_test.cc
+    common/curve_test.cc
     common/transport_test.cc
   LIBS macmappo::common)
 

@@ -19,7 +19,7 @@ using std::chrono::milliseconds;
 std::optional<common::ReplyDecoded> AskLearner(common::WorkerTransport& t, const std::string& request,
                                                Clock::time_point deadline, const std::atomic<bool>* stop) {
   int backoff_ms = 100;
-  while (Clock::now() < deadline && !(stop && stop->load())) {
+  while (Clock::now() < deadline && !(stop && stop->load()) && !t.refused()) {
     if (auto bytes = t.Request(request, milliseconds(1000))) {
       common::ReplyDecoded reply;
       if (const std::string e = common::DecodeReply(*bytes, reply); !e.empty()) {
@@ -49,8 +49,12 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   creq.requested_worker_id = cfg.worker_id;
   const auto creply = AskLearner(transport, common::EncodeConfigRequest(creq), deadline, stop);
   if (!creply || !creply->config) {
-    spdlog::error("worker: no learner answered at {} within {:.0f} s; giving up", cfg.connect,
-                  cfg.connect_deadline_s);
+    if (transport.refused()) {
+      spdlog::error("worker: {} at {}; giving up", transport.refusal(), cfg.connect);
+    } else {
+      spdlog::error("worker: no learner answered at {} within {:.0f} s; giving up", cfg.connect,
+                    cfg.connect_deadline_s);
+    }
     return 1;
   }
   if (!creply->config->accepted) {
@@ -194,8 +198,12 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
                           : std::nullopt;
       if (!h2 || !h2->hello || !h2->hello->accepted) {
         if (stop && stop->load()) break;
-        spdlog::error("worker {}: the learner at {} is gone (no answer within {:.0f} s); exiting",
-                      wc.worker_id, cfg.connect, cfg.connect_deadline_s);
+        if (transport.refused()) {
+          spdlog::error("worker {}: {} at {}; exiting", wc.worker_id, transport.refusal(), cfg.connect);
+        } else {
+          spdlog::error("worker {}: the learner at {} is gone (no answer within {:.0f} s); exiting",
+                        wc.worker_id, cfg.connect, cfg.connect_deadline_s);
+        }
         return 1;
       }
       learner_id = c2->config->learner_id;

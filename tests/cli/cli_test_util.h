@@ -12,10 +12,11 @@ struct CliResult {
   std::string output;   // stdout and stderr together
 };
 
-// Runs `macmappo ARGS` through /bin/sh with stderr merged into stdout.
-inline CliResult RunCli(const std::string& args) {
+// Runs `[PREFIX] macmappo ARGS` through /bin/sh with stderr merged into stdout (PREFIX: e.g.
+// "ip netns exec NS").
+inline CliResult RunCli(const std::string& args, const std::string& prefix = "") {
   CliResult r;
-  const std::string cmd = std::string(MACMAPPO_CLI_PATH) + " " + args + " 2>&1";
+  const std::string cmd = prefix + " " + std::string(MACMAPPO_CLI_PATH) + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;
   char buf[4096];

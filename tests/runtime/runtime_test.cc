@@ -419,19 +419,49 @@ TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
     GTEST_SKIP() << "could not create network namespaces here (no CAP_NET_ADMIN?); multi-host test skipped";
   }
   const fs::path run = TempDir("netns_run");
+  const fs::path keys = TempDir("netns_keys");
+  for (const char* k : {"learner", "allowed/w0", "allowed/w1", "stranger"}) {
+    ASSERT_TRUE(Sh(kCli + " keygen --out " + (keys / k).string() + " > /dev/null"));
+  }
+  const std::string k = keys.string();
   const int port = 42000 + ::getpid() % 9000;
+  const std::string at0 = " --connect tcp://10.213.1.1:" + std::to_string(port);
+  const std::string at1 = " --connect tcp://10.213.2.1:" + std::to_string(port);
+  // binding 0.0.0.0 without keys (or --insecure) is refused outright
+  EXPECT_NE(testing::RunCli("learner --bind tcp://0.0.0.0:" + std::to_string(port) + " --run-dir " + run.string() +
+                            " " + kSmallRun).exit_code, 0);
   {
     Child learner("ip netns exec " + l + " " + kCli + " learner --bind tcp://0.0.0.0:" + std::to_string(port) +
-                  " --run-dir " + run.string() + " --expected-workers 2 " + kSmallRun + " > /dev/null 2>&1");
-    Child c0("ip netns exec " + w0 + " " + kCli + " worker --connect tcp://10.213.1.1:" + std::to_string(port) + " > /dev/null 2>&1");
-    Child c1("ip netns exec " + w1 + " " + kCli + " worker --connect tcp://10.213.2.1:" + std::to_string(port) + " > /dev/null 2>&1");
+                  " --curve-secret " + k + "/learner.key --curve-allow " + k + "/allowed --run-dir " + run.string() +
+                  " --expected-workers 2 " + kSmallRun + " > /dev/null 2>&1");
+    // a worker with an unlisted key and one without CURVE are turned away and say why
+    const auto stranger = testing::RunCli("worker" + at0 + " --connect-deadline 20 --curve-secret " + k +
+                                          "/stranger.key --curve-server " + k + "/learner.pub", "ip netns exec " + w0);
+    EXPECT_NE(stranger.exit_code, 0);
+    EXPECT_NE(stranger.output.find("refused this worker's CURVE key"), std::string::npos) << stranger.output;
+    const auto plain = testing::RunCli("worker" + at1 + " --connect-deadline 20", "ip netns exec " + w1);
+    EXPECT_NE(plain.exit_code, 0);
+    EXPECT_NE(plain.output.find("requires CURVE"), std::string::npos) << plain.output;
+    Child c0("ip netns exec " + w0 + " " + kCli + " worker" + at0 + " --curve-secret " + k +
+             "/allowed/w0.key --curve-server " + k + "/learner.pub > /dev/null 2>&1");
+    Child c1("ip netns exec " + w1 + " " + kCli + " worker" + at1 + " --curve-secret " + k +
+             "/allowed/w1.key --curve-server " + k + "/learner.pub > /dev/null 2>&1");
     EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
     EXPECT_EQ(c0.Wait(std::chrono::seconds(30)), 0);
     EXPECT_EQ(c1.Wait(std::chrono::seconds(30)), 0);
   }
   cleanup();
+  // only the two listed workers got in: theirs are the only messages (none invalid) and
+  // accounted ids; the learner counted the refused handshakes
   ExpectCompleteRun(run, 2, 4);
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_EQ(acc.at("workers").size(), 2u);
+  EXPECT_EQ(acc.at("total").at("invalid_messages"), 0);
+  EXPECT_GE(acc.at("transport").at("auth_denied").get<int>(), 1);
+  EXPECT_GE(acc.at("transport").at("handshake_failed").get<int>(), 1);
   fs::remove_all(run);
+  fs::remove_all(keys);
 }
 
 }  // namespace
