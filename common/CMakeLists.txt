@@ -11,6 +11,7 @@ macmappo_add_library(common
   task_spec.cc
   transition.cc
   transport.cc
+  weights_blob.cc
 )
 target_link_libraries(macmappo_common PUBLIC macmappo::proto PRIVATE cppzmq)
 

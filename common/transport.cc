@@ -133,6 +133,9 @@ class ZapHandler {
   }
   bool Allowed(const std::string& domain, const std::string& mechanism, const std::string& key) {
     std::lock_guard<std::mutex> lock(mu_);
+    // libzmq also asks about NULL-mechanism sockets once a handler exists: those are the
+    // process's own unauthenticated sockets (a NULL client never reaches a CURVE server's ZAP)
+    if (mechanism == "NULL") return true;
     const auto it = domains_.find(domain);
     return mechanism == "CURVE" && it != domains_.end() && it->second.count(key) > 0;
   }
@@ -148,7 +151,8 @@ class ZapHandler {
         frames.push_back(ToString(m));
       } while (m.more());
       // version, request id, domain, address, routing id, mechanism, credentials...
-      const bool ok = frames.size() >= 7 && frames[0] == "1.0" && Allowed(frames[2], frames[5], frames[6]);
+      const bool ok = frames.size() >= 6 && frames[0] == "1.0" &&
+                      Allowed(frames[2], frames[5], frames.size() > 6 ? frames[6] : "");
       const std::string request_id = frames.size() > 1 ? frames[1] : "";
       const std::string reply[] = {"1.0", request_id, ok ? "200" : "400", ok ? "OK" : "key not allowed", "", ""};
       for (size_t i = 0; i < 6; ++i) {

@@ -7,6 +7,8 @@ set -euo pipefail
 PACKAGES=(
   # toolchain
   cmake g++ make ccache pkg-config
+  # libFuzzer targets (scripts/fuzz.sh)
+  clang libclang-rt-14-dev
   # libraries
   libtorch-dev libopenblas0-pthread
   libzmq3-dev cppzmq-dev libsodium-dev

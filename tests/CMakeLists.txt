@@ -42,6 +42,7 @@ macmappo_add_test(common_test
     common/codec_test.cc
     common/curve_test.cc
     common/transport_test.cc
+    common/weights_blob_test.cc
   LIBS macmappo::common)
 
 macmappo_add_test(runtime_test

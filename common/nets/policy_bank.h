@@ -9,20 +9,9 @@
 
 #include "common/nets/networks.h"
 #include "common/task_spec.h"
+#include "common/weights_blob.h"
 
 namespace macmappo::common {
-
-// Actor weights at one policy version, as sent from learner to workers.
-struct WeightsBlob {
-  int64_t version = 0;                      // policy version, grows by one per update
-  std::vector<std::string> roles;           // role names, in PolicyBank order
-  std::vector<std::vector<float>> params;   // per role, FlattenParameters order
-
-  // Serializes to bytes ("MMW1" magic, little-endian).
-  std::string Serialize() const;
-  // Parses bytes; throws std::invalid_argument on a bad magic, truncation or absurd sizes.
-  static WeightsBlob Parse(std::string_view bytes);
-};
 
 // One actor per role of `task`. Not thread-safe; a worker owns one (inference runs on the
 // calling thread under NoGradGuard, CPU).

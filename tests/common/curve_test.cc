@@ -12,6 +12,7 @@
 #include <mutex>
 
 #include "common/transport.h"
+#include "tests/common/net_test_util.h"
 
 namespace macmappo::common {
 namespace {
@@ -149,17 +150,6 @@ class CurveLearner {
   std::future<void> run_;
 };
 
-// Polls `done` until it holds or 10 s pass.
-template <typename F>
-bool Eventually(F done) {
-  const auto deadline = Clock::now() + std::chrono::seconds(10);
-  while (!done()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::yield();
-  }
-  return true;
-}
-
 TEST(CurveTransportTest, OnlyListedWorkersGetMessagesInOrWeightsOut) {
   const CurveKeyPair server = GenerateCurveKeyPair(), good = GenerateCurveKeyPair(),
                      stranger = GenerateCurveKeyPair();
@@ -167,7 +157,7 @@ TEST(CurveTransportTest, OnlyListedWorkersGetMessagesInOrWeightsOut) {
   lc.curve.public_key = server.public_key;
   lc.curve.secret_key = server.secret_key;
   lc.curve.allowed_keys = {good.public_key};
-  const std::string address = "tcp://127.0.0.1:" + std::to_string(31000 + ::getpid() % 20000);
+  const std::string address = "tcp://127.0.0.1:" + std::to_string(FreePorts());
   CurveLearner learner(address, lc);
 
   // a worker whose key is not listed, and a plain client without CURVE

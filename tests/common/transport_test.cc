@@ -1,12 +1,21 @@
 // The runtime sockets over inproc, ipc and tcp.
 #include "common/transport.h"
 
+#include "tests/common/net_test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <future>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
+
+#include <thread>
 
 namespace macmappo::common {
 namespace {
@@ -70,7 +79,7 @@ TEST(TransportTest, WorksOverIpc) {
 
 TEST(TransportTest, WorksOverTcpLoopback) {
   // a port range unlikely to be in use; bind failure would throw and fail the test loudly
-  RoundTrip("tcp://127.0.0.1:" + std::to_string(30000 + ::getpid() % 20000));
+  RoundTrip("tcp://127.0.0.1:" + std::to_string(FreePorts()));
 }
 
 TEST(TransportTest, BindFailureNamesTheEndpoint) {
@@ -89,6 +98,96 @@ TEST(TransportTest, RequestWithoutALearnerTimesOut) {
   WorkerTransport worker("inproc://nobody-home", TransportConfig{});
   EXPECT_FALSE(worker.Request("hi", milliseconds(30)).has_value());
   EXPECT_FALSE(worker.PollBroadcast(milliseconds(10)).has_value());
+}
+
+// Connects a raw TCP socket to 127.0.0.1:port; -1 on failure.
+int RawConnect(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+TEST(TransportTest, AFrameAnnouncingATebibyteIsRefusedFromItsHeader) {
+  TransportConfig c;
+  c.max_message_bytes = 4096;
+  const int port = FreePorts();
+  ASSERT_GT(port, 0);
+  const std::string address = "tcp://127.0.0.1:" + std::to_string(port);
+  LearnerTransport learner(address, c);
+  const auto disconnects_reach = [&](int64_t n) {
+    return Eventually([&] {
+      learner.Poll(milliseconds(1));
+      return learner.stats().disconnects >= n;
+    });
+  };
+
+  // a hand-made ZMTP 3.0 peer announces a 1 TiB frame: the learner refuses it from the
+  //    header alone (allocating it would abort the process) and closes the connection
+  const int fd = RawConnect(port);
+  ASSERT_GE(fd, 0);
+  const timeval ten_s{10, 0};  // a learner that never hangs up fails the test instead of hanging it
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &ten_s, sizeof(ten_s));
+  std::string out(64, '\0');
+  out[0] = '\xff';
+  out[9] = '\x7f';
+  out[10] = 3;  // version 3.0
+  std::memcpy(out.data() + 12, "NULL", 4);
+  const std::string ready = std::string("\x05READY") + "\x0bSocket-Type" + std::string("\0\0\0\x04", 4) + "PUSH";
+  out += std::string("\x04") + static_cast<char>(ready.size()) + ready;
+  out += std::string("\x02\x00\x00\x01\x00\x00\x00\x00\x00", 9);  // long frame, 2^40 bytes
+  out += "payload that never ends";
+  ASSERT_EQ(::send(fd, out.data(), out.size(), MSG_NOSIGNAL), static_cast<ssize_t>(out.size()));
+  char buf[256];
+  ssize_t n = 0;
+  while ((n = ::recv(fd, buf, sizeof(buf), 0)) > 0) {
+    learner.Poll(milliseconds(1));  // the learner's greeting, until it hangs up
+  }
+  const int recv_errno = errno;
+  ::close(fd);
+  // closed (0), or reset because our unread bytes were still queued: either way it hung up
+  EXPECT_TRUE(n == 0 || recv_errno == ECONNRESET) << "the learner did not hang up: " << std::strerror(recv_errno);
+  ASSERT_TRUE(disconnects_reach(1));
+}
+
+TEST(TransportTest, AWorkerSendingAnOversizedMessageIsDroppedAndTheLearnerGoesOn) {
+  TransportConfig c;
+  c.max_message_bytes = 4096;
+  const int port = FreePorts();
+  ASSERT_GT(port, 0);
+  const std::string address = "tcp://127.0.0.1:" + std::to_string(port);
+  LearnerTransport learner(address, c);
+  const auto disconnects_reach = [&](int64_t n) {
+    return Eventually([&] {
+      learner.Poll(milliseconds(1));
+      return learner.stats().disconnects >= n;
+    });
+  };
+  // 1. a ZeroMQ worker sends one message above the limit, then one below: the connection is
+  //    dropped at the first, so neither arrives
+  {
+    WorkerTransport big(address, TransportConfig{});
+    ASSERT_TRUE(big.Send(std::string(5000, 'x')));
+    ASSERT_TRUE(big.Send("small-after-big"));
+    ASSERT_TRUE(disconnects_reach(1));
+  }
+
+  // 2. the learner is unharmed: a well-behaved worker gets through, and only its message came
+  WorkerTransport worker(address, TransportConfig{});
+  ASSERT_TRUE(worker.Send("fine"));
+  std::string got;
+  ASSERT_TRUE(Eventually([&] {
+    const auto in = learner.Poll(milliseconds(1));
+    if (in.kind == LearnerTransport::Kind::kWorker) got = in.bytes;
+    return !got.empty();
+  }));
+  EXPECT_EQ(got, "fine");
 }
 
 }  // namespace
