@@ -586,6 +586,11 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   worker->add_option("--flush-transitions", wf->flush_transitions, "Push a batch at this many pending transitions")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000000));
+  worker->add_option("--max-pending-transitions", wf->max_pending_transitions,
+                     "Bounded outgoing buffer: beyond this many unsent transitions the oldest episodes are "
+                     "dropped (and counted)")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   worker->add_option("--flush-ms", wf->flush_ms, "... or this long after the first pending episode [ms]")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));

@@ -247,6 +247,8 @@ std::string EncodeHeartbeat(const HeartbeatMessage& m) {
   h->set_policy_version(m.policy_version);
   h->set_sent_transitions_total(m.sent_transitions_total);
   h->set_env_steps_total(m.env_steps_total);
+  h->set_created_transitions_total(m.created_transitions_total);
+  h->set_dropped_buffer(m.dropped_buffer);
   return Serialize(w);
 }
 
@@ -259,6 +261,8 @@ std::string EncodeGoodbye(const GoodbyeMessage& m) {
   w.mutable_goodbye()->set_last_version(m.last_version);
   w.mutable_goodbye()->set_dropped_buffer(m.dropped_buffer);
   w.mutable_goodbye()->set_first_version(m.first_version);
+  w.mutable_goodbye()->set_created_transitions_total(m.created_transitions_total);
+  w.mutable_goodbye()->set_unfinished_transitions(m.unfinished_transitions);
   return Serialize(w);
 }
 
@@ -284,14 +288,21 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
   }
   if (w.has_heartbeat()) {
     const pb::Heartbeat& h = w.heartbeat();
-    out.heartbeat = HeartbeatMessage{h.worker_id(), h.policy_version(), h.sent_transitions_total(),
-                                     h.env_steps_total()};
+    out.heartbeat = HeartbeatMessage{h.worker_id(),      h.policy_version(),
+                                     h.sent_transitions_total(), h.env_steps_total(),
+                                     h.created_transitions_total(), h.dropped_buffer()};
     return "";
   }
   if (w.has_goodbye()) {
     const pb::Goodbye& g = w.goodbye();
-    out.goodbye = GoodbyeMessage{g.worker_id(), g.sent_transitions_total(), g.versions_received(),
-                                 g.last_version(), g.dropped_buffer(), g.first_version()};
+    out.goodbye = GoodbyeMessage{g.worker_id(),     g.sent_transitions_total(),    g.versions_received(),
+                                 g.last_version(),  g.dropped_buffer(),            g.first_version(),
+                                 g.created_transitions_total(), g.unfinished_transitions()};
+    if (g.unfinished_transitions() < 0 || g.dropped_buffer() < 0 ||
+        g.created_transitions_total() < g.sent_transitions_total() + g.dropped_buffer() + g.unfinished_transitions()) {
+      out.goodbye.reset();
+      return "goodbye counters do not add up (created < sent + dropped + unfinished)";
+    }
     return "";
   }
   if (!w.has_rollout()) return "empty message";

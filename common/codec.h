@@ -34,6 +34,8 @@ struct HeartbeatMessage {
   int64_t policy_version = 0;
   int64_t sent_transitions_total = 0;
   int64_t env_steps_total = 0;
+  int64_t created_transitions_total = 0;
+  int64_t dropped_buffer = 0;
 };
 
 struct GoodbyeMessage {
@@ -43,6 +45,8 @@ struct GoodbyeMessage {
   int64_t last_version = 0;
   int64_t dropped_buffer = 0;
   int64_t first_version = 0;
+  int64_t created_transitions_total = 0;  // = sent + dropped_buffer + unfinished
+  int64_t unfinished_transitions = 0;
 };
 
 // One decoded worker message: exactly one of the three is set.

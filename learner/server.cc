@@ -39,8 +39,33 @@ struct WorkerAccount {
   int64_t versions_received = 0;  // reported in the goodbye
   int64_t last_version = -1;
   int64_t first_version = -1;
-  int64_t dropped_buffer = 0;
+  int64_t dropped_buffer = 0;     // settled incarnations
+  int64_t created = 0;            // settled incarnations: transitions the worker emitted
+  // this incarnation, as last reported (heartbeats, goodbye)
+  int64_t created_inc = 0;
+  int64_t buffer_inc = 0;
+  int64_t unfinished_inc = 0;
   bool gone = false;
+
+  // Folds the current incarnation into the settled counts. Every transition it created is
+  // then one of: received, dropped from its buffer, or incomplete (running at its stop, or, for
+  // a process that died, in flight / in its buffer / running as of its last report). Of those
+  // sent, what a cleanly stopped worker sent but never arrived was in messages the learner
+  // could not decode or attribute: dropped invalid.
+  void Settle() {
+    const int64_t missing = std::max<int64_t>(0, sent - received_inc);
+    if (said_goodbye) {
+      dropped_invalid += missing;
+      dropped_incomplete += unfinished_inc;
+    } else {
+      dropped_incomplete += missing + std::max<int64_t>(0, created_inc - sent - buffer_inc);
+    }
+    created += std::max(created_inc, sent + buffer_inc + (said_goodbye ? unfinished_inc : 0));
+    dropped_buffer += buffer_inc;
+    sent_before += sent;
+    received_before += received_inc;
+    sent = received_inc = created_inc = buffer_inc = unfinished_inc = 0;
+  }
   Clock::time_point last_seen = Clock::now();
 };
 
@@ -201,11 +226,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       WorkerAccount& a = workers[req.hello->worker_id];
       // a restarted worker counts from 0 again: fold the old incarnation in; what it reported
       // as sent but never arrived died with it
-      if (!a.said_goodbye) a.dropped_incomplete += std::max<int64_t>(0, a.sent - a.received_inc);
-      a.sent_before += a.sent;
-      a.received_before += a.received_inc;
-      a.sent = 0;
-      a.received_inc = 0;
+      a.Settle();
       a.gone = false;
       a.said_goodbye = false;
       a.last_seen = Clock::now();
@@ -238,6 +259,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     a.gone = false;
     if (msg.heartbeat) {
       a.sent = std::max(a.sent, msg.heartbeat->sent_transitions_total);
+      a.created_inc = std::max(a.created_inc, msg.heartbeat->created_transitions_total);
+      a.buffer_inc = std::max(a.buffer_inc, msg.heartbeat->dropped_buffer);
       return;
     }
     if (msg.goodbye) {
@@ -246,7 +269,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       a.versions_received = msg.goodbye->versions_received;
       a.last_version = msg.goodbye->last_version;
       a.first_version = msg.goodbye->first_version;
-      a.dropped_buffer += msg.goodbye->dropped_buffer;
+      a.buffer_inc = std::max(a.buffer_inc, msg.goodbye->dropped_buffer);
+      a.created_inc = std::max(a.created_inc, msg.goodbye->created_transitions_total);
+      a.unfinished_inc = msg.goodbye->unfinished_transitions;
       return;
     }
     a.sent = std::max(a.sent, msg.rollout->sent_transitions_total);
@@ -428,30 +453,28 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   // accounting: per worker and total
   nlohmann::json acc;
   WorkerAccount total;
-  for (const auto& [id, a] : workers) {
-    // what a worker reported as sent but never arrived was lost with a dead process
-    const int64_t incomplete = a.said_goodbye ? 0 : std::max<int64_t>(0, a.sent - a.received_inc);
-    const int64_t sent = a.sent_before + a.sent;
-    nlohmann::json j = {{"sent", sent}, {"received", a.received}, {"accepted", a.accepted},
-                        {"unused_at_stop", a.unused_at_stop},
+  for (auto& [id, a] : workers) {
+    a.Settle();
+    nlohmann::json j = {{"created", a.created}, {"sent", a.sent_before}, {"received", a.received},
+                        {"accepted", a.accepted}, {"unused_at_stop", a.unused_at_stop},
                         {"dropped_stale", a.dropped_stale}, {"dropped_invalid", a.dropped_invalid},
-                        {"dropped_incomplete", a.dropped_incomplete + incomplete},
+                        {"dropped_incomplete", a.dropped_incomplete}, {"dropped_buffer", a.dropped_buffer},
                         {"invalid_messages", a.invalid_messages}, {"clean_exit", a.said_goodbye},
-                        {"dropped_buffer", a.dropped_buffer},
                         {"versions_received", a.versions_received}, {"first_version", a.first_version},
                         {"last_version", a.last_version}};
     acc["workers"][std::to_string(id)] = j;
-    total.sent += sent;
+    total.created += a.created;
+    total.sent += a.sent_before;
     total.unused_at_stop += a.unused_at_stop;
     total.received += a.received;
     total.accepted += a.accepted;
     total.dropped_stale += a.dropped_stale;
     total.dropped_invalid += a.dropped_invalid;
-    total.dropped_incomplete += a.dropped_incomplete + incomplete;
+    total.dropped_incomplete += a.dropped_incomplete;
     total.invalid_messages += a.invalid_messages;
     total.dropped_buffer += a.dropped_buffer;
   }
-  acc["total"] = {{"sent", total.sent}, {"received", total.received}, {"accepted", total.accepted},
+  acc["total"] = {{"created", total.created}, {"sent", total.sent}, {"received", total.received}, {"accepted", total.accepted},
                   {"dropped_stale", total.dropped_stale}, {"dropped_invalid", total.dropped_invalid},
                   {"dropped_incomplete", total.dropped_incomplete}, {"invalid_messages", total.invalid_messages},
                   {"dropped_buffer", total.dropped_buffer},
@@ -464,10 +487,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   acc["updates"] = learner.counters().updates;
   acc["version"] = learner.counters().version;
   std::ofstream(fs::path(sc.run_dir) / "accounting.json") << acc.dump(1) << '\n';
-  spdlog::info("learner: accounting: sent {} received {} accepted {} stale {} invalid {} incomplete {} used {} "
-               "pending {} after-stop {}",
-               total.sent, total.received, total.accepted, total.dropped_stale, total.dropped_invalid,
-               total.dropped_incomplete, used, learner.pending_transitions(), total.unused_at_stop);
+  // every created transition ends as exactly one of these
+  spdlog::info("learner: accounting: created {} = used {} + stale {} + invalid {} + incomplete {} + full buffer {} + "
+               "unused at the stop {} (sent {}, received {}, accepted {})",
+               total.created, used, total.dropped_stale, total.dropped_invalid, total.dropped_incomplete,
+               total.dropped_buffer, total.unused_at_stop + learner.pending_transitions(), total.sent, total.received,
+               total.accepted);
   return 0;
 }
 

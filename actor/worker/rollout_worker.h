@@ -41,6 +41,12 @@ class RolloutWorker {
   int64_t policy_version() const { return version_; }
   // Primitive env steps taken so far (all envs).
   int64_t env_steps() const { return env_steps_; }
+  // Transitions emitted in training episodes that are still running (held until they end).
+  int64_t unfinished_transitions() const {
+    int64_t n = 0;
+    for (const auto& r : running_) n += static_cast<int64_t>(r.size());
+    return n;
+  }
 
   // Loads new actor weights between steps (never mid-batch); throws std::invalid_argument when
   // they do not fit.

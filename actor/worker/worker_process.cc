@@ -106,6 +106,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   bool need_register = false;
   int64_t steps_at_version = 0;   // finished_steps when the current version arrived
   int64_t finished_steps = 0;     // env steps of finished training episodes
+  bool dropping = false;          // the buffer overflowed since the last successful send
+  int64_t finished_transitions = 0;  // transitions of finished training episodes
   Clock::time_point paused_since{};
   std::optional<std::string> pushed_back;  // a broadcast received while pausing
   std::string stop_reason = "local stop";
@@ -129,11 +131,19 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     encode_s += std::chrono::duration<double>(t1 - t0).count();
     send_s += std::chrono::duration<double>(Clock::now() - t1).count();
     if (sent) {
+      if (dropping) spdlog::info("worker {}: sending again ({} dropped so far)", wc.worker_id, dropped_buffer);
+      dropping = false;
       sent_total += n;
       ++batch_seq;
       pending.clear();
       pending_transitions = 0;
     }
+  };
+  // every transition is created (finished_transitions + the worker's unfinished ones) and then
+  // sent, dropped from the full buffer, or still unfinished at the stop
+  const auto heartbeat = [&] {
+    return common::EncodeHeartbeat({wc.worker_id, worker.policy_version(), sent_total, worker.env_steps(),
+                                    finished_transitions + worker.unfinished_transitions(), dropped_buffer});
   };
   Clock::time_point last_poll{};
   while (!stopping && !(stop && stop->load())) {
@@ -231,7 +241,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       flush(true);
       if (auto b = transport.PollBroadcast(milliseconds(100))) pushed_back = std::move(*b);
       if (Clock::now() - last_heartbeat >= std::chrono::duration<double>(cfg.heartbeat_s)) {
-        transport.Send(common::EncodeHeartbeat({wc.worker_id, worker.policy_version(), sent_total, worker.env_steps()}));
+        transport.Send(heartbeat());
         last_heartbeat = Clock::now();
       }
       continue;
@@ -254,23 +264,35 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       r.transitions = std::move(f.transitions);
       finished_steps += f.stats.length;
       pending_transitions += static_cast<int64_t>(r.transitions.size());
+      finished_transitions += static_cast<int64_t>(r.transitions.size());
       pending.push_back(std::move(r));
     }
     // bounded buffer: drop the oldest episodes and count them
     while (pending_transitions > cfg.max_pending_transitions && !pending.empty()) {
+      if (!dropping) {
+        spdlog::warn("worker {}: outgoing buffer full ({} transitions, the learner is not taking them); dropping "
+                     "the oldest episodes",
+                     wc.worker_id, pending_transitions);
+        dropping = true;
+      }
       pending_transitions -= static_cast<int64_t>(pending.front().transitions.size());
       dropped_buffer += static_cast<int64_t>(pending.front().transitions.size());
       pending.erase(pending.begin());
     }
     flush(false);
     if (Clock::now() - last_heartbeat >= std::chrono::duration<double>(cfg.heartbeat_s)) {
-      transport.Send(common::EncodeHeartbeat({wc.worker_id, worker.policy_version(), sent_total, worker.env_steps()}));
+      transport.Send(heartbeat());
       last_heartbeat = Clock::now();
     }
   }
   flush(true);
-  transport.Send(common::EncodeGoodbye(
-      {wc.worker_id, sent_total, versions_received, worker.policy_version(), dropped_buffer, first_version}));
+  // what the learner would not take in time at the stop is lost like a full buffer's overflow
+  for (const common::EpisodeRecord& e : pending) dropped_buffer += static_cast<int64_t>(e.transitions.size());
+  pending.clear();
+  const int64_t unfinished = worker.unfinished_transitions();
+  transport.Send(common::EncodeGoodbye({wc.worker_id, sent_total, versions_received, worker.policy_version(),
+                                        dropped_buffer, first_version, finished_transitions + unfinished,
+                                        unfinished}));
   spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer",
                wc.worker_id, stop_reason, sent_total, dropped_buffer);
   const double loop_s = std::max(1e-9, std::chrono::duration<double>(Clock::now() - loop_start).count());

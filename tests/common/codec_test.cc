@@ -203,14 +203,22 @@ TEST(CodecTest, ARolloutNeedsTheSpec) {
 
 TEST(CodecTest, ControlMessagesRoundTrip) {
   WorkerMessageDecoded d;
-  ASSERT_EQ(DecodeWorkerMessage(EncodeHeartbeat({4, 12, 300, 9000}), nullptr, d), "");
+  ASSERT_EQ(DecodeWorkerMessage(EncodeHeartbeat({4, 12, 300, 9000, 340, 7}), nullptr, d), "");
   ASSERT_TRUE(d.heartbeat);
   EXPECT_EQ(d.heartbeat->env_steps_total, 9000);
-  ASSERT_EQ(DecodeWorkerMessage(EncodeGoodbye({4, 301, 13, 12, 5, 2}), nullptr, d), "");
+  EXPECT_EQ(d.heartbeat->created_transitions_total, 340);
+  EXPECT_EQ(d.heartbeat->dropped_buffer, 7);
+  ASSERT_EQ(DecodeWorkerMessage(EncodeGoodbye({4, 301, 13, 12, 5, 2, 320, 14}), nullptr, d), "");
   ASSERT_TRUE(d.goodbye);
   EXPECT_EQ(d.goodbye->versions_received, 13);
   EXPECT_EQ(d.goodbye->dropped_buffer, 5);
   EXPECT_EQ(d.goodbye->first_version, 2);
+  EXPECT_EQ(d.goodbye->created_transitions_total, 320);
+  EXPECT_EQ(d.goodbye->unfinished_transitions, 14);
+  // created must cover sent + dropped + unfinished
+  EXPECT_NE(DecodeWorkerMessage(EncodeGoodbye({4, 301, 13, 12, 5, 2, 319, 14}), nullptr, d).find("add up"),
+            std::string::npos);
+  EXPECT_FALSE(d.goodbye);
 
   HelloMessage h;
   h.worker_id = 2;

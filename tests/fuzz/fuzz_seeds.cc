@@ -69,8 +69,8 @@ int main(int argc, char** argv) {
   m.episodes.push_back(eval);
   Write(root / "fuzz_worker_message", "rollout", EncodeRollout(m, &spec));
   Write(root / "fuzz_worker_message", "rollout_no_spec", EncodeRollout(m));
-  Write(root / "fuzz_worker_message", "heartbeat", EncodeHeartbeat({1, 3, 6, 600}));
-  Write(root / "fuzz_worker_message", "goodbye", EncodeGoodbye({1, 6, 4, 3, 0, 0}));
+  Write(root / "fuzz_worker_message", "heartbeat", EncodeHeartbeat({1, 3, 6, 600, 9, 0}));
+  Write(root / "fuzz_worker_message", "goodbye", EncodeGoodbye({1, 6, 4, 3, 0, 0, 9, 3}));
 
   WeightsBlob blob;
   blob.version = 3;

@@ -138,6 +138,17 @@ class PipedChild {
 // Runs `cmd` through the shell; true on exit status 0.
 bool Sh(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
 
+// Every transition the workers created ends as exactly one of: used, stale, invalid, incomplete,
+// dropped by a full buffer, or unused at the stop.
+void ExpectNothingLost(const json& acc) {
+  const json& t = acc.at("total");
+  const auto n = [&](const char* k) { return t.at(k).get<int64_t>(); };
+  EXPECT_GT(n("created"), 0);
+  EXPECT_EQ(n("created"), n("used") + n("dropped_stale") + n("dropped_invalid") + n("dropped_incomplete") +
+                              n("dropped_buffer") + n("unused_at_stop") + n("pending_unused"))
+      << acc.dump(1);
+}
+
 // Checks the run directory of a finished run with `n_workers` clean workers.
 void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
   // metrics: one row per update
@@ -183,6 +194,7 @@ void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
             t.at("accepted").get<int64_t>() + t.at("dropped_stale").get<int64_t>() +
                 t.at("dropped_invalid").get<int64_t>() + t.at("unused_at_stop").get<int64_t>());
   EXPECT_EQ(t.at("accepted").get<int64_t>(), t.at("used").get<int64_t>() + t.at("pending_unused").get<int64_t>());
+  ExpectNothingLost(acc);
   EXPECT_GT(t.at("used").get<int64_t>(), 0);
   EXPECT_EQ(t.at("dropped_invalid"), 0);
   int workers = 0;
@@ -385,7 +397,11 @@ TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
   EXPECT_EQ(t.at("received").get<int64_t>(),
             t.at("accepted").get<int64_t>() + t.at("dropped_stale").get<int64_t>() +
                 t.at("dropped_invalid").get<int64_t>() + t.at("unused_at_stop").get<int64_t>());
-  EXPECT_EQ(t.at("sent").get<int64_t>(), t.at("received").get<int64_t>() + t.at("dropped_incomplete").get<int64_t>());
+  // the killed worker's transitions in flight, in its buffer or in running episodes are
+  // incomplete; with them every created transition is accounted for
+  EXPECT_GE(t.at("dropped_incomplete").get<int64_t>(), t.at("sent").get<int64_t>() - t.at("received").get<int64_t>());
+  EXPECT_GT(t.at("dropped_incomplete").get<int64_t>(), 0);
+  ExpectNothingLost(acc);
   fs::remove_all(run);
 }
 
