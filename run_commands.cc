@@ -591,6 +591,11 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
                      "dropped (and counted)")
       ->capture_default_str()
       ->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
+  worker->add_option("--send-hwm", wf->transport.send_hwm,
+                     "Batches ZeroMQ may queue toward the learner before sending blocks (then the buffer above "
+                     "fills)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   worker->add_option("--flush-ms", wf->flush_ms, "... or this long after the first pending episode [ms]")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));

@@ -373,14 +373,14 @@ bool WorkerTransport::Send(const std::string& bytes) {
   return SendNoEintr(impl_->push, bytes, zmq::send_flags::none);
 }
 
-bool WorkerTransport::Send(std::string&& bytes) {
+bool WorkerTransport::Send(std::string&& bytes, bool wait) {
   auto* held = new std::string(std::move(bytes));
   // the message owns `held` from here: ZeroMQ's I/O thread deletes it after sending, and the
   // message's destructor does when the send fails
   zmq::message_t m(held->data(), held->size(), [](void*, void* hint) { delete static_cast<std::string*>(hint); },
                    held);
   try {
-    return impl_->push.send(m, zmq::send_flags::none).has_value();
+    return impl_->push.send(m, wait ? zmq::send_flags::none : zmq::send_flags::dontwait).has_value();
   } catch (const zmq::error_t& e) {
     if (e.num() != EINTR) throw;
     return false;

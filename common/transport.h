@@ -105,7 +105,8 @@ class WorkerTransport {
   bool Send(const std::string& bytes);
   // The same without copying: ZeroMQ takes `bytes` over and frees them once they are on the wire
   // (on false they are gone; encode again to retry).
-  bool Send(std::string&& bytes);
+  // With `wait` false it never blocks: false at once when the queue is full.
+  bool Send(std::string&& bytes, bool wait = true);
   // Waits up to `timeout` for a broadcast; nullopt when none came.
   std::optional<std::string> PollBroadcast(std::chrono::milliseconds timeout);
   // Why the learner's handshakes fail for good ("" while none did): it refused this worker's

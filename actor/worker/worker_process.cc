@@ -1,5 +1,7 @@
 #include "actor/worker/worker_process.h"
 
+#include <sys/resource.h>
+
 #include <spdlog/spdlog.h>
 
 #include <thread>
@@ -40,6 +42,11 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   // Inference batches are a few hundred rows at most: one intra-op thread is fastest, and
   // LibTorch's default (one per core) makes N workers on N cores fight over every core.
   torch::set_num_threads(1);
+  if (cfg.max_pending_transitions < cfg.flush_transitions) {
+    throw std::invalid_argument("max_pending_transitions (" + std::to_string(cfg.max_pending_transitions) +
+                                ") must be >= flush_transitions (" + std::to_string(cfg.flush_transitions) +
+                                "): a batch must fit in the buffer");
+  }
   common::WorkerTransport transport(cfg.connect, cfg.transport);
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(cfg.connect_deadline_s));
@@ -107,6 +114,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   int64_t steps_at_version = 0;   // finished_steps when the current version arrived
   int64_t finished_steps = 0;     // env steps of finished training episodes
   bool dropping = false;          // the buffer overflowed since the last successful send
+  bool dropping_since_fail = false;  // a send failed since the last successful one
+  Clock::time_point last_failed_send{};
   int64_t finished_transitions = 0;  // transitions of finished training episodes
   Clock::time_point paused_since{};
   std::optional<std::string> pushed_back;  // a broadcast received while pausing
@@ -118,6 +127,9 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     const bool due = force || pending_transitions >= cfg.flush_transitions ||
                      Clock::now() - first_pending >= milliseconds(cfg.flush_ms);
     if (!due) return;
+    // once a send timed out (the learner is not taking data: partition, or gone), retry without
+    // blocking and at most every flush_ms, so stepping goes on and the bounded buffer decides
+    if (dropping_since_fail && !force && Clock::now() - last_failed_send < milliseconds(cfg.flush_ms)) return;
     common::RolloutMessage m;
     m.worker_id = wc.worker_id;
     m.batch_seq = batch_seq;
@@ -127,12 +139,17 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     const auto t0 = Clock::now();
     std::string bytes = common::EncodeRollout(m, pending, &hello.spec);
     const auto t1 = Clock::now();
-    const bool sent = transport.Send(std::move(bytes));
+    const bool sent = transport.Send(std::move(bytes), /*wait=*/!dropping_since_fail);
     encode_s += std::chrono::duration<double>(t1 - t0).count();
     send_s += std::chrono::duration<double>(Clock::now() - t1).count();
+    if (!sent) {
+      dropping_since_fail = true;
+      last_failed_send = Clock::now();
+    }
     if (sent) {
       if (dropping) spdlog::info("worker {}: sending again ({} dropped so far)", wc.worker_id, dropped_buffer);
       dropping = false;
+      dropping_since_fail = false;
       sent_total += n;
       ++batch_seq;
       pending.clear();
@@ -293,8 +310,10 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   transport.Send(common::EncodeGoodbye({wc.worker_id, sent_total, versions_received, worker.policy_version(),
                                         dropped_buffer, first_version, finished_transitions + unfinished,
                                         unfinished}));
-  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer",
-               wc.worker_id, stop_reason, sent_total, dropped_buffer);
+  rusage usage{};
+  ::getrusage(RUSAGE_SELF, &usage);
+  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer; peak RSS {:.0f} MB",
+               wc.worker_id, stop_reason, sent_total, dropped_buffer, static_cast<double>(usage.ru_maxrss) / 1024.0);
   const double loop_s = std::max(1e-9, std::chrono::duration<double>(Clock::now() - loop_start).count());
   spdlog::info("worker {}: time: stepping {:.0f}%, encoding {:.0f}%, sending {:.0f}%, the rest (control, "
                "pauses) {:.0f}%",

@@ -3,6 +3,9 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
 
 #include "tests/cli/cli_test_util.h"
 
@@ -60,6 +63,68 @@ TEST(DeployTest, ComposeFileValidates) {
   }
   const std::string cmd = "docker-compose -f " + (kRoot / "deploy/docker-compose.yml").string() + " config -q";
   EXPECT_EQ(std::system(cmd.c_str()), 0);
+}
+
+// Fuzz-style: random commands, each with at least one invalid flag or value, from a fixed seed.
+// Every one must exit non-zero with a message: no crash, no hang, no silent success.
+TEST(CliFuzzTest, RandomBadFlagsExitNonZeroWithAMessageAndNeverCrash) {
+  const fs::path tmp = fs::temp_directory_path() / ("cli_fuzz_" + std::to_string(::getpid()));
+  const std::string t = tmp.string();
+  // each subcommand with the flags it knows and values it must refuse (validated before any work)
+  struct Command {
+    std::string name;
+    std::vector<std::string> ok;   // harmless on their own
+    std::vector<std::string> bad;  // each one alone must fail the command
+  };
+  const std::vector<Command> commands = {
+      {"train --dry-run", {"--workers 2", "N=3", "mode=macro", "seed=4"},
+       {"--workers 0", "--workers abc", "--workers -3", "--config /nonexistent.conf", "lr=-1", "lr=nan", "lr=",
+        "scenario=nope", "N=99999999999", "gamma=1.5", "num_envs=0", "=3", "@@@", "mode=both", "lerning_rate=3",
+        "--curve-secret " + t + "/none.key", "--no-such-flag"}},
+      {"learner --run-dir " + t + "/l", {"--expected-workers 1", "N=3"},
+       {"--bind udp://x:1", "--bind tcp://h", "--bind tcp://h:99999", "--expected-workers abc", "lr=-1",
+        "--curve-secret " + t + "/none.key", "--curve-allow " + t, "--bind tcp://0.0.0.0:5555"}},
+      {"worker", {"--worker-id 3", "--flush-ms 10"},
+       {"--connect udp://x:1", "--connect tcp://h", "--worker-id abc", "--connect-deadline 0",
+        "--flush-transitions 0", "--max-pending-transitions 10 --flush-transitions 100", "--send-hwm 0",
+        "--curve-secret " + t + "/none.key --curve-server " + t + "/none.pub", "--curve-secret " + t + "/x.key",
+        "--learner-timeout -1"}},
+      {"eval", {"--episodes 2", "--json", "--seed 3"},
+       {"--checkpoint /nonexistent", "--episodes 0", "--episodes -5", "--episodes x"}},
+      {"rollout", {"--episodes 1", "--seed 2"},
+       {"--scenario nope", "--mode nope", "--policy nope", "--episodes 0", "--controller nope"}},
+      {"bench env", {"--json"}, {"--scenario nope", "--runs 0", "--runs abc"}},
+      {"bench pipeline", {"--json"}, {"--workers 0", "--seconds 0", "--runs 0", "lr=-1", "scenario=nope"}},
+      {"keygen", {"--force"}, {"--out /proc/nonexistent/dir/key", "--force --no-out"}},
+      {"mpe-check", {}, {"/nonexistent.json", "--tolerance x"}},
+      {"plot", {}, {"/nonexistent_run", "--metric"}},
+      {"render", {}, {"--checkpoint /nonexistent", "--scenario nope"}},
+      {"frobnicate", {"--json"}, {"x"}},
+  };
+  const std::vector<std::string> garbage = {"--", "-", "''", "'\t'", "é", "--=", "---x", "'a b'", "-x",
+                                            std::string(3000, 'x'), "--workers=", "k=" + std::string(2000, 'v')};
+  std::mt19937 rng(20261214);
+  const auto pick = [&](const std::vector<std::string>& v) { return v[rng() % v.size()]; };
+  for (int i = 0; i < 60; ++i) {
+    const Command& c = commands[rng() % commands.size()];
+    std::vector<std::string> parts;
+    for (int k = static_cast<int>(rng() % 3); k > 0 && !c.ok.empty(); --k) parts.push_back(pick(c.ok));
+    parts.insert(parts.begin() + static_cast<long>(rng() % (parts.size() + 1)), pick(c.bad));
+    if (rng() % 3 == 0) parts.insert(parts.begin() + static_cast<long>(rng() % (parts.size() + 1)), pick(garbage));
+    std::string args = c.name;
+    for (const std::string& p : parts) args += " " + p;
+    const auto r = RunCli(args, "timeout 60");
+    const std::string shown = args.substr(0, 200);
+    EXPECT_NE(r.exit_code, 0) << shown << "\n" << r.output;
+    EXPECT_NE(r.exit_code, -1) << "killed by a signal: " << shown << "\n" << r.output;
+    EXPECT_NE(r.exit_code, 124) << "hung: " << shown;
+    EXPECT_LT(r.exit_code, 128) << "crashed: " << shown << "\n" << r.output;
+    for (const char* crash : {"terminate called", "Segmentation", "Aborted", "core dumped", "AddressSanitizer"}) {
+      EXPECT_EQ(r.output.find(crash), std::string::npos) << shown << "\n" << r.output;
+    }
+    EXPECT_FALSE(r.output.empty()) << "an error names the problem: " << shown;
+  }
+  fs::remove_all(tmp);
 }
 
 }  // namespace

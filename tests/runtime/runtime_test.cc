@@ -19,6 +19,7 @@
 #include "common/transport.h"
 #include "proto/macmappo.pb.h"
 #include "tests/cli/cli_test_util.h"
+#include "tests/common/net_test_util.h"
 
 namespace macmappo {
 namespace {
@@ -351,6 +352,47 @@ TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
   fs::remove_all(run);
 }
 
+TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
+  const fs::path run = TempDir("silent_run");
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
+  PipedChild learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+                     " --expected-workers 1 updates=100000 batch_size=1000 num_envs=4 ppo_epochs=1 "
+                     "eval_every_episodes=0 env_steps=0 worker_timeout_s=1.5");
+  PipedChild worker(kCli + " worker --connect " + addr + " --learner-timeout 60");
+  ASSERT_TRUE(learner.ReadUntil("update 1 |")) << learner.log();
+  worker.Signal(SIGSTOP);  // alive but silent: no heartbeats, no data
+  ASSERT_TRUE(learner.ReadUntil("worker 0 silent for 2 s, declared gone")) << learner.log();
+  worker.Signal(SIGCONT);
+  // once it speaks again it counts again: training goes on with it
+  ASSERT_TRUE(learner.ReadUntil("update ")) << learner.log();
+  learner.Signal(SIGINT);
+  EXPECT_EQ(learner.Finish(), 0) << learner.log();
+  EXPECT_EQ(worker.Finish(), 0) << worker.log();
+  fs::remove_all(run);
+}
+
+TEST(RuntimeTest, AWorkerWhoseLearnerIsGoneRetriesThenExitsWithAClearMessage) {
+  // nobody at the address from the start: back off, retry, give up at the deadline
+  const std::string nobody = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
+  const auto r = testing::RunCli("worker --connect " + nobody + " --connect-deadline 1.5");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("no learner answered at " + nobody + " within 2 s"), std::string::npos) << r.output;
+
+  // the learner dies mid-run: the worker notices its silence, tries to register again, exits
+  const fs::path run = TempDir("gone_run");
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
+  PipedChild learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+                     " --expected-workers 1 updates=100000 batch_size=1000 num_envs=4 ppo_epochs=1 "
+                     "eval_every_episodes=0 env_steps=0");
+  PipedChild worker(kCli + " worker --connect " + addr + " --learner-timeout 1 --connect-deadline 2");
+  ASSERT_TRUE(learner.ReadUntil("update 1 |")) << learner.log();
+  learner.Kill(SIGKILL);
+  ASSERT_TRUE(worker.ReadUntil("no word from the learner; registering again")) << worker.log();
+  EXPECT_EQ(worker.Finish(), 1) << worker.log();
+  EXPECT_NE(worker.log().find("is gone (no answer within 2 s); exiting"), std::string::npos) << worker.log();
+  fs::remove_all(run);
+}
+
 TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
   const fs::path run = TempDir("kill_run");
   // train runs with its output on a pipe; the test reacts to its progress lines
@@ -406,34 +448,95 @@ TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
 }
 
 
+// Network namespaces: one "host" for the learner and one per worker, each worker joined to the
+// learner by its own veth link (10.213.<k+1>.1 learner side, .2 worker side).
+class NetLab {
+ public:
+  explicit NetLab(int workers) : tag_(std::to_string(::getpid() % 10000)), workers_(workers) {
+    if (::geteuid() != 0 || !Sh("command -v ip > /dev/null 2>&1") || !Sh("ip netns list > /dev/null 2>&1")) {
+      why_ = "needs root and iproute2 (ip netns)";
+      return;
+    }
+    Cleanup();
+    bool ok = Sh("ip netns add " + learner());
+    for (int k = 0; k < workers && ok; ++k) {
+      const std::string a = "vl" + std::to_string(k) + tag_, b = link(k);
+      const std::string net = "10.213." + std::to_string(k + 1);
+      ok = Sh("ip netns add " + worker(k)) && Sh("ip link add " + a + " type veth peer name " + b) &&
+           Sh("ip link set " + a + " netns " + learner()) && Sh("ip link set " + b + " netns " + worker(k)) &&
+           Sh("ip -n " + learner() + " addr add " + net + ".1/24 dev " + a) &&
+           Sh("ip -n " + worker(k) + " addr add " + net + ".2/24 dev " + b) &&
+           Sh("ip -n " + learner() + " link set " + a + " up") && Sh("ip -n " + worker(k) + " link set " + b + " up") &&
+           Sh("ip -n " + worker(k) + " link set lo up");
+    }
+    ok = ok && Sh("ip -n " + learner() + " link set lo up");
+    if (!ok) {
+      Cleanup();
+      why_ = "could not create network namespaces here (no CAP_NET_ADMIN?)";
+    }
+  }
+  ~NetLab() { Cleanup(); }
+  const std::string& why() const { return why_; }  // "" when the lab is up
+  std::string learner() const { return "mml" + tag_; }
+  std::string worker(int k) const { return "mmw" + std::to_string(k) + tag_; }
+  std::string link(int k) const { return "vw" + std::to_string(k) + tag_; }  // worker k's end
+  // the learner's address as worker k reaches it
+  std::string learner_ip(int k) const { return "10.213." + std::to_string(k + 1) + ".1"; }
+  // Takes worker k's link down or up (a partition).
+  bool SetLink(int k, bool up) { return Sh("ip -n " + worker(k) + " link set " + link(k) + (up ? " up" : " down")); }
+
+ private:
+  void Cleanup() {
+    Sh("ip netns del " + learner() + " 2>/dev/null");
+    for (int k = 0; k < workers_; ++k) Sh("ip netns del " + worker(k) + " 2>/dev/null");
+  }
+  std::string tag_;
+  int workers_;
+  std::string why_;
+};
+
+TEST(RuntimeMultiHostTest, APartitionedWorkerDropsBoundedCountedAndResumes) {
+  NetLab lab(1);
+  if (!lab.why().empty()) GTEST_SKIP() << lab.why() << "; partition test skipped";
+  const fs::path run = TempDir("partition_run");
+  const int port = 42000 + ::getpid() % 9000;
+  PipedChild learner("ip netns exec " + lab.learner() + " " + kCli + " learner --insecure --bind tcp://0.0.0.0:" +
+                     std::to_string(port) + " --run-dir " + run.string() +
+                     " --expected-workers 1 updates=12 batch_size=1000 num_envs=4 ppo_epochs=2 "
+                     "eval_every_episodes=0 env_steps=0 worker_timeout_s=300 pace=false");
+  // a small buffer and ZeroMQ queue, so the partition fills them quickly
+  PipedChild worker("ip netns exec " + lab.worker(0) + " " + kCli + " worker --connect tcp://" + lab.learner_ip(0) +
+                    ":" + std::to_string(port) +
+                    " --flush-transitions 100 --max-pending-transitions 400 --send-hwm 1 --learner-timeout 300 "
+                    "--connect-deadline 300");
+  ASSERT_TRUE(learner.ReadUntil("update 2 |")) << learner.log();
+  EXPECT_EQ(worker.log().find("outgoing buffer full"), std::string::npos) << "no drops while the link is up";
+  ASSERT_TRUE(lab.SetLink(0, false));
+  // the worker goes on stepping; its buffer overflows and it says so
+  ASSERT_TRUE(worker.ReadUntil("outgoing buffer full")) << worker.log();
+  ASSERT_TRUE(lab.SetLink(0, true));
+  ASSERT_TRUE(worker.ReadUntil("sending again")) << worker.log();
+  EXPECT_EQ(learner.Finish(), 0) << learner.log();
+  EXPECT_EQ(worker.Finish(), 0) << worker.log();
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_EQ(acc.at("version").get<int>(), 12) << "training went on after the partition";
+  const json& w = acc.at("workers").at("0");
+  EXPECT_GT(w.at("dropped_buffer").get<int64_t>(), 0);
+  // memory stayed bounded while it dropped (libtorch alone takes a few hundred MB)
+  const size_t at = worker.log().find("peak RSS ");
+  ASSERT_NE(at, std::string::npos) << worker.log();
+  EXPECT_LT(std::stod(worker.log().substr(at + 9)), 1024.0) << "MB";
+  EXPECT_TRUE(w.at("clean_exit").get<bool>());
+  EXPECT_EQ(w.at("sent"), w.at("received"));
+  ExpectNothingLost(acc);
+  fs::remove_all(run);
+}
+
 TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
-  if (::geteuid() != 0 || !Sh("command -v ip > /dev/null 2>&1") || !Sh("ip netns list > /dev/null 2>&1")) {
-    GTEST_SKIP() << "needs root and iproute2 (ip netns); multi-host test skipped";
-  }
-  // three hosts: mml (learner), mmw0 and mmw1 (workers), each worker on its own veth link
-  const std::string tag = std::to_string(::getpid() % 10000);
-  const std::string l = "mml" + tag, w0 = "mmw0" + tag, w1 = "mmw1" + tag;
-  const auto cleanup = [&] {
-    Sh("ip netns del " + l + " 2>/dev/null; ip netns del " + w0 + " 2>/dev/null; ip netns del " + w1 + " 2>/dev/null");
-  };
-  cleanup();
-  bool ok = Sh("ip netns add " + l) && Sh("ip netns add " + w0) && Sh("ip netns add " + w1);
-  for (int k = 0; k < 2 && ok; ++k) {
-    const std::string w = k == 0 ? w0 : w1;
-    const std::string a = "vl" + std::to_string(k) + tag, b = "vw" + std::to_string(k) + tag;
-    const std::string net = "10.213." + std::to_string(k + 1);
-    ok = Sh("ip link add " + a + " type veth peer name " + b) &&
-         Sh("ip link set " + a + " netns " + l) && Sh("ip link set " + b + " netns " + w) &&
-         Sh("ip -n " + l + " addr add " + net + ".1/24 dev " + a) &&
-         Sh("ip -n " + w + " addr add " + net + ".2/24 dev " + b) &&
-         Sh("ip -n " + l + " link set " + a + " up") && Sh("ip -n " + w + " link set " + b + " up") &&
-         Sh("ip -n " + w + " link set lo up");
-  }
-  ok = ok && Sh("ip -n " + l + " link set lo up");
-  if (!ok) {
-    cleanup();
-    GTEST_SKIP() << "could not create network namespaces here (no CAP_NET_ADMIN?); multi-host test skipped";
-  }
+  NetLab lab(2);
+  if (!lab.why().empty()) GTEST_SKIP() << lab.why() << "; multi-host test skipped";
+  const std::string l = lab.learner(), w0 = lab.worker(0), w1 = lab.worker(1);
   const fs::path run = TempDir("netns_run");
   const fs::path keys = TempDir("netns_keys");
   for (const char* k : {"learner", "allowed/w0", "allowed/w1", "stranger"}) {
@@ -466,7 +569,6 @@ TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
     EXPECT_EQ(c0.Wait(std::chrono::seconds(30)), 0);
     EXPECT_EQ(c1.Wait(std::chrono::seconds(30)), 0);
   }
-  cleanup();
   // only the two listed workers got in: theirs are the only messages (none invalid) and
   // accounted ids; the learner counted the refused handshakes
   ExpectCompleteRun(run, 2, 4);
