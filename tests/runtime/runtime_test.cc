@@ -526,7 +526,9 @@ TEST(RuntimeMultiHostTest, APartitionedWorkerDropsBoundedCountedAndResumes) {
   // memory stayed bounded while it dropped (libtorch alone takes a few hundred MB)
   const size_t at = worker.log().find("peak RSS ");
   ASSERT_NE(at, std::string::npos) << worker.log();
-  EXPECT_LT(std::stod(worker.log().substr(at + 9)), 1024.0) << "MB";
+  const double peak_mb = std::stod(worker.log().substr(at + 9));
+  EXPECT_LT(peak_mb, 1024.0) << "MB";
+  RecordProperty("worker_peak_rss_mb", std::to_string(peak_mb));
   EXPECT_TRUE(w.at("clean_exit").get<bool>());
   EXPECT_EQ(w.at("sent"), w.at("received"));
   ExpectNothingLost(acc);
