@@ -17,6 +17,8 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev
   # deployment checks, plots, namespaces for the multi-host test
   docker-compose gnuplot-nox iproute2
+  # experiment reports (scripts/results_report.py) and the soak check
+  python3
 )
 
 missing=()

@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# Reruns the experiments behind docs/results.md and regenerates its tables and plots.
+#   bash scripts/experiments.sh [--seeds N] [--only NAME[,NAME...]] [--runs DIR] [--report-only]
+#                               [--workers W] [--scale F]
+# Each experiment is a config x budget; each seed trains with `macmappo train` into
+# DIR/NAME/seed_S (skipped when that run already finished: rerunning resumes the sweep), then
+# `macmappo eval --episodes 100` (deterministic) writes DIR/NAME/seed_S/eval.json. The report
+# (docs/results.md, docs/img/results_*.png) is rebuilt from whatever runs exist.
+# --scale F multiplies every budget (e.g. 0.1 for a quick look; the report states the budgets).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seeds=3
+only=""
+runs=runs/experiments
+report_only=0
+workers="$(nproc)"
+scale=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seeds) seeds="$2"; shift 2 ;;
+    --only) only="$2"; shift 2 ;;
+    --runs) runs="$2"; shift 2 ;;
+    --report-only) report_only=1; shift ;;
+    --workers) workers="$2"; shift 2 ;;
+    --scale) scale="$2"; shift 2 ;;
+    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --workers W, --scale F)" >&2; exit 2 ;;
+  esac
+done
+bin=build/bin/macmappo
+[ -x "$bin" ] || bash scripts/build.sh
+
+# name | config | env-step budget | extra overrides
+EXPERIMENTS=(
+  "spread_macro|configs/simple_spread_macro.conf|2000000|"
+  "spread_primitive|configs/simple_spread_primitive.conf|10000000|"
+  "simple_macro|configs/simple_macro.conf|2000000|"
+  "simple_primitive|configs/simple_primitive.conf|2000000|"
+  "reference_macro|configs/simple_reference_macro.conf|2000000|"
+  "reference_primitive|configs/simple_reference_primitive.conf|2000000|"
+  "speaker_listener_macro|configs/simple_speaker_listener_macro.conf|2000000|"
+  "speaker_listener_primitive|configs/simple_speaker_listener_primitive.conf|2000000|"
+  "push_macro|configs/simple_push_macro.conf|2000000|"
+  "adversary_macro|configs/simple_adversary_macro.conf|2000000|"
+  "tag_macro|configs/simple_tag_macro.conf|2000000|"
+)
+
+if [ "$report_only" -eq 0 ]; then
+  for e in "${EXPERIMENTS[@]}"; do
+    IFS='|' read -r name config budget extra <<< "$e"
+    if [ -n "$only" ] && [[ ",$only," != *",$name,"* ]]; then continue; fi
+    steps=$(awk -v b="$budget" -v s="$scale" 'BEGIN { printf "%d", b * s }')
+    for ((s = 1; s <= seeds; s++)); do
+      dir="$runs/$name/seed_$s"
+      if [ -f "$dir/eval.json" ]; then echo "experiments: $dir done, skipped"; continue; fi
+      rm -rf "$dir"
+      mkdir -p "$(dirname "$dir")"
+      echo "experiments: $name seed $s, $steps env steps -> $dir"
+      # shellcheck disable=SC2086
+      "$bin" train --workers "$workers" --config "$config" --run-dir "$dir" seed="$s" base_seed=$((s * 100000)) \
+        env_steps="$steps" $extra > "$dir.log" 2>&1
+      "$bin" eval --checkpoint "$dir" --episodes 100 --json 2> /dev/null | grep '^{' > "$dir/eval.json.tmp"
+      mv "$dir/eval.json.tmp" "$dir/eval.json"
+    done
+  done
+fi
+
+python3 scripts/results_report.py "$runs" docs/results.md docs/img
+for metric in eval_team_return team_return macro_actions_per_episode; do
+  for pair in "spread:spread_macro spread_primitive" "reference:reference_macro reference_primitive" \
+              "simple:simple_macro simple_primitive"; do
+    task=${pair%%:*}
+    dirs=()
+    for n in ${pair#*:}; do for d in "$runs/$n"/seed_*; do [ -f "$d/metrics.csv" ] && dirs+=("$d"); done; done
+    [ ${#dirs[@]} -gt 0 ] || continue
+    "$bin" plot "${dirs[@]}" --metric "$metric" --x env_steps --out "docs/img/results_${task}_${metric}.png" \
+      --title "$task: $metric" > /dev/null 2>&1 || echo "experiments: plot $task $metric failed" >&2
+  done
+done
+echo "experiments: report in docs/results.md"
