@@ -64,16 +64,21 @@ if [ "$report_only" -eq 0 ]; then
   done
 fi
 
-python3 scripts/results_report.py "$runs" docs/results.md docs/img
-for metric in eval_team_return team_return macro_actions_per_episode; do
-  for pair in "spread:spread_macro spread_primitive" "reference:reference_macro reference_primitive" \
-              "simple:simple_macro simple_primitive"; do
-    task=${pair%%:*}
-    dirs=()
-    for n in ${pair#*:}; do for d in "$runs/$n"/seed_*; do [ -f "$d/metrics.csv" ] && dirs+=("$d"); done; done
-    [ ${#dirs[@]} -gt 0 ] || continue
+# plots first (the report lists them): task | experiments | metrics
+PLOTS=(
+  "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
+  "reference|reference_macro reference_primitive|eval_team_return team_return macro_actions_per_episode"
+  "simple|simple_macro simple_primitive|eval_return train_return"
+)
+for p in "${PLOTS[@]}"; do
+  IFS='|' read -r task names metrics <<< "$p"
+  dirs=()
+  for n in $names; do for d in "$runs/$n"/seed_*; do [ -f "$d/eval.json" ] && dirs+=("$d"); done; done
+  [ ${#dirs[@]} -gt 0 ] || continue
+  for metric in $metrics; do
     "$bin" plot "${dirs[@]}" --metric "$metric" --x env_steps --out "docs/img/results_${task}_${metric}.png" \
       --title "$task: $metric" > /dev/null 2>&1 || echo "experiments: plot $task $metric failed" >&2
   done
 done
+python3 scripts/results_report.py "$runs" docs/results.md docs/img
 echo "experiments: report in docs/results.md"

@@ -117,7 +117,7 @@ def main():
     for r in rows:
         lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %.2f | %.1f | %.0f | %s |" % (
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
-            "%.2f" % r["score"] if r["score"] is not None else "", r["collisions"], r["macro"], r["rate"],
+            "%.3f" % r["score"] if r["score"] is not None else "", r["collisions"], r["macro"], r["rate"],
             fmt_reach(r["reach07"])))
     lines += ["", "Plots (mean and band over seeds, against env steps):", ""]
     for f in sorted(glob.glob(os.path.join(img, "results_*.png"))):
