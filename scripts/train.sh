@@ -5,4 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
-exec build/bin/macmappo train "$@"
+# the tuned simple_spread macro config unless the caller names one
+case " $* " in
+  *" --config "* | *" --config="*) exec build/bin/macmappo train "$@" ;;
+  *) exec build/bin/macmappo train --config configs/simple_spread_macro.conf "$@" ;;
+esac
