@@ -114,19 +114,27 @@ int RawConnect(int port) {
   return fd;
 }
 
-TEST(TransportTest, AFrameAnnouncingATebibyteIsRefusedFromItsHeader) {
-  TransportConfig c;
-  c.max_message_bytes = 4096;
-  const int port = FreePorts();
-  ASSERT_GT(port, 0);
-  const std::string address = "tcp://127.0.0.1:" + std::to_string(port);
-  LearnerTransport learner(address, c);
-  const auto disconnects_reach = [&](int64_t n) {
+// A loopback learner whose sockets refuse messages above 4 KiB.
+class SmallLimitTest : public ::testing::Test {
+ protected:
+  static TransportConfig Limited() {
+    TransportConfig c;
+    c.max_message_bytes = 4096;
+    return c;
+  }
+  // True once the learner's monitors have seen `n` disconnects (within 10 s).
+  bool DisconnectsReach(int64_t n) {
     return Eventually([&] {
       learner.Poll(milliseconds(1));
       return learner.stats().disconnects >= n;
     });
-  };
+  }
+  const int port = FreePorts();
+  const std::string address = "tcp://127.0.0.1:" + std::to_string(port);
+  LearnerTransport learner{address, Limited()};
+};
+
+TEST_F(SmallLimitTest, AFrameAnnouncingATebibyteIsRefusedFromItsHeader) {
 
   // a hand-made ZMTP 3.0 peer announces a 1 TiB frame: the learner refuses it from the
   //    header alone (allocating it would abort the process) and closes the connection
@@ -153,29 +161,17 @@ TEST(TransportTest, AFrameAnnouncingATebibyteIsRefusedFromItsHeader) {
   ::close(fd);
   // closed (0), or reset because our unread bytes were still queued: either way it hung up
   EXPECT_TRUE(n == 0 || recv_errno == ECONNRESET) << "the learner did not hang up: " << std::strerror(recv_errno);
-  ASSERT_TRUE(disconnects_reach(1));
+  ASSERT_TRUE(DisconnectsReach(1));
 }
 
-TEST(TransportTest, AWorkerSendingAnOversizedMessageIsDroppedAndTheLearnerGoesOn) {
-  TransportConfig c;
-  c.max_message_bytes = 4096;
-  const int port = FreePorts();
-  ASSERT_GT(port, 0);
-  const std::string address = "tcp://127.0.0.1:" + std::to_string(port);
-  LearnerTransport learner(address, c);
-  const auto disconnects_reach = [&](int64_t n) {
-    return Eventually([&] {
-      learner.Poll(milliseconds(1));
-      return learner.stats().disconnects >= n;
-    });
-  };
+TEST_F(SmallLimitTest, AWorkerSendingAnOversizedMessageIsDroppedAndTheLearnerGoesOn) {
   // 1. a ZeroMQ worker sends one message above the limit, then one below: the connection is
   //    dropped at the first, so neither arrives
   {
     WorkerTransport big(address, TransportConfig{});
     ASSERT_TRUE(big.Send(std::string(5000, 'x')));
     ASSERT_TRUE(big.Send("small-after-big"));
-    ASSERT_TRUE(disconnects_reach(1));
+    ASSERT_TRUE(DisconnectsReach(1));
   }
 
   // 2. the learner is unharmed: a well-behaved worker gets through, and only its message came
