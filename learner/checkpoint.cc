@@ -120,6 +120,13 @@ void Learner::SaveTo(const std::string& dir) {
     ar.write("critic" + std::to_string(c), a);
     ar.write("critic_opt" + std::to_string(c), o);
   }
+  for (size_t c = 0; c < impl_->cost_critics.size(); ++c) {
+    torch::serialize::OutputArchive a, o;
+    impl_->cost_critics[c]->save(a);
+    impl_->cost_critic_opts[c]->save(o);
+    ar.write("cost_critic" + std::to_string(c), a);
+    ar.write("cost_critic_opt" + std::to_string(c), o);
+  }
   ar.write("shuffle_rng", impl_->shuffle_gen.get_state());
   ar.save_to((d / "model.pt").string());
 
@@ -129,11 +136,14 @@ void Learner::SaveTo(const std::string& dir) {
   s["counters"] = {{"env_steps", counters_.env_steps},   {"transitions", counters_.transitions},
                    {"updates", counters_.updates},       {"episodes", counters_.episodes},
                    {"version", counters_.version},       {"dropped_stale", counters_.dropped_stale}};
-  for (const ValueNorm& vn : value_norms_) {
-    s["value_norms"].push_back({{"running_mean", vn.running_mean},
-                                {"running_mean_sq", vn.running_mean_sq},
-                                {"debiasing_term", vn.debiasing_term},
-                                {"beta", vn.beta}});
+  const auto norm_json = [](const ValueNorm& vn) {
+    return json{{"running_mean", vn.running_mean}, {"running_mean_sq", vn.running_mean_sq},
+                {"debiasing_term", vn.debiasing_term}, {"beta", vn.beta}};
+  };
+  for (const ValueNorm& vn : value_norms_) s["value_norms"].push_back(norm_json(vn));
+  if (config_.ppo.constrained()) {
+    for (const ValueNorm& vn : cost_value_norms_) s["cost_value_norms"].push_back(norm_json(vn));
+    s["lagrange_multiplier"] = lagrange_;
   }
   s["learner_config"] = LearnerConfigToKeyValues(config_);
   s["run_config"] = RunConfigs()[this];
@@ -155,6 +165,10 @@ void Learner::LoadFrom(const std::string& dir) {
   if (const std::string diff = common::DiffTaskSpecs(task, task_); !diff.empty()) {
     throw std::runtime_error("checkpoint " + dir + " is for another task: " + diff);
   }
+  if (config_.ppo.constrained() && !s.contains("cost_value_norms")) {
+    throw std::runtime_error("checkpoint " + dir + " has no cost critics (trained without cost_limit); "
+                             "resume it without cost_limit or start a new run");
+  }
   torch::serialize::InputArchive ar;
   ar.load_from((fs::path(dir) / "model.pt").string());
   for (int r = 0; r < policy_->num_roles(); ++r) {
@@ -171,6 +185,13 @@ void Learner::LoadFrom(const std::string& dir) {
     impl_->critics[c]->load(a);
     impl_->critic_opts[c]->load(o);
   }
+  for (size_t c = 0; c < impl_->cost_critics.size(); ++c) {
+    torch::serialize::InputArchive a, o;
+    ar.read("cost_critic" + std::to_string(c), a);
+    ar.read("cost_critic_opt" + std::to_string(c), o);
+    impl_->cost_critics[c]->load(a);
+    impl_->cost_critic_opts[c]->load(o);
+  }
   torch::Tensor rng_state;
   ar.read("shuffle_rng", rng_state);
   impl_->shuffle_gen.set_state(rng_state);
@@ -182,13 +203,19 @@ void Learner::LoadFrom(const std::string& dir) {
   counters_.episodes = c.at("episodes");
   counters_.version = c.at("version");
   counters_.dropped_stale = c.at("dropped_stale");
-  const json& vns = s.at("value_norms");
-  if (vns.size() != value_norms_.size()) throw std::runtime_error("checkpoint critic count differs");
-  for (size_t k = 0; k < vns.size(); ++k) {
-    value_norms_[k].running_mean = vns[k].at("running_mean");
-    value_norms_[k].running_mean_sq = vns[k].at("running_mean_sq");
-    value_norms_[k].debiasing_term = vns[k].at("debiasing_term");
-    value_norms_[k].beta = vns[k].at("beta");
+  const auto read_norms = [](const json& vns, std::vector<ValueNorm>& norms) {
+    if (vns.size() != norms.size()) throw std::runtime_error("checkpoint critic count differs");
+    for (size_t k = 0; k < vns.size(); ++k) {
+      norms[k].running_mean = vns[k].at("running_mean");
+      norms[k].running_mean_sq = vns[k].at("running_mean_sq");
+      norms[k].debiasing_term = vns[k].at("debiasing_term");
+      norms[k].beta = vns[k].at("beta");
+    }
+  };
+  read_norms(s.at("value_norms"), value_norms_);
+  if (config_.ppo.constrained()) {
+    read_norms(s.at("cost_value_norms"), cost_value_norms_);
+    lagrange_ = s.at("lagrange_multiplier");
   }
   RunConfigs()[this] = s.at("run_config").get<common::KeyValues>();
   pending_.clear();

@@ -30,6 +30,8 @@ void PpoConfig::Validate() const {
   if (!(max_grad_norm > 0)) bad("max_grad_norm must be > 0");
   if (!(gae_lambda >= 0 && gae_lambda <= 1)) bad("gae_lambda must be in [0, 1]");
   if (!(valuenorm_beta > 0 && valuenorm_beta < 1)) bad("valuenorm_beta must be in (0, 1)");
+  if (!(lagrange_lr > 0)) bad("lagrange_lr must be > 0");
+  if (!(lagrange_init >= 0)) bad("lagrange_init must be >= 0");
 }
 
 void LearnerConfig::Validate() const {
@@ -50,7 +52,7 @@ const std::vector<std::string>& LearnerKeys() {
       "lr", "critic_lr", "adam_eps", "ppo_epochs", "num_minibatches", "clip", "entropy_coef",
       "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
-      "bootstrap_on_truncation", "critic_per_agent", "hidden", "layers", "activation",
+      "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
       "feature_norm", "actor_agent_id", "batch_size", "batch_unit", "max_policy_lag", "seed",
       "keep_checkpoints", "checkpoint_every", "torch_threads"};
   return kKeys;
@@ -84,6 +86,20 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "advantage_norm") p.advantage_norm = ParseBool(k, v);
     else if (k == "bootstrap_on_truncation") p.bootstrap_on_truncation = ParseBool(k, v);
     else if (k == "critic_per_agent") p.critic_per_agent = ParseBool(k, v);
+    else if (k == "cost_limit") {
+      if (v == "none" || v == "off") {
+        p.cost_limit = -1.0;
+      } else {
+        try {
+          p.cost_limit = ParseDouble(k, v, 0.0, 1e9);
+        } catch (const std::invalid_argument&) {
+          throw std::invalid_argument("cost_limit='" + v +
+                                      "' (allowed: a number >= 0 of collisions per episode, or none)");
+        }
+      }
+    }
+    else if (k == "lagrange_lr") p.lagrange_lr = ParseDouble(k, v, 1e-12, 1e6);
+    else if (k == "lagrange_init") p.lagrange_init = ParseDouble(k, v, 0.0, 1e9);
     else if (k == "batch_size") c.batch_size = static_cast<int>(ParseInt(k, v, 1, 100000000));
     else if (k == "batch_unit") c.batch_unit = ParseChoice(k, v, {"env_steps", "transitions"});
     else if (k == "max_policy_lag") c.max_policy_lag = static_cast<int>(ParseInt(k, v, 0, 1000000));
@@ -112,6 +128,8 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"valuenorm_beta", Num(p.valuenorm_beta)}, {"advantage_norm", b(p.advantage_norm)},
       {"bootstrap_on_truncation", b(p.bootstrap_on_truncation)},
       {"critic_per_agent", b(p.critic_per_agent)},
+      {"cost_limit", p.constrained() ? Num(p.cost_limit) : std::string("none")},
+      {"lagrange_lr", Num(p.lagrange_lr)}, {"lagrange_init", Num(p.lagrange_init)},
       {"hidden", std::to_string(c.policy.mlp.hidden)},
       {"layers", std::to_string(c.policy.mlp.layers)}, {"activation", c.policy.mlp.activation},
       {"feature_norm", b(c.policy.mlp.feature_norm)}, {"actor_agent_id", b(c.policy.actor_agent_id)},

@@ -30,6 +30,17 @@ struct PpoConfig {
   bool advantage_norm = true;     // normalize advantages per actor over the batch
   bool bootstrap_on_truncation = true;  // bootstrap from V(next state) at the time limit
   bool critic_per_agent = true;   // one centralized critic per agent (else one shared)
+  // PPO-Lagrangian (Ray et al. 2019, "Benchmarking Safe Exploration"): on when cost_limit >= 0.
+  // The limit is on the measured episode cost: half the sum of the agents' undiscounted costs,
+  // i.e. the episode's collisions (each contact costs both agents 1). Cost critics (as many as
+  // value critics, each with its own ValueNorm) give cost advantages by the same gamma^tau GAE;
+  // the policy ascends (A - lambda A_c) / (1 + lambda) with A normalized and A_c centred, and
+  // before each update lambda <- max(0, lambda + lagrange_lr (mean episode cost - cost_limit)).
+  double cost_limit = -1.0;       // < 0: off (config value "none")
+  double lagrange_lr = 0.05;      // multiplier step per update per unit of cost excess, > 0
+  double lagrange_init = 0.0;     // multiplier at the start, >= 0
+
+  bool constrained() const { return cost_limit >= 0.0; }
 
   // Throws std::invalid_argument naming the bad field.
   void Validate() const;

@@ -66,7 +66,15 @@ Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
         impl_->critics.back()->parameters(),
         torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps)));
     value_norms_.emplace_back(config_.ppo.valuenorm_beta);
+    if (config_.ppo.constrained()) {
+      impl_->cost_critics.emplace_back(task_.state_dim + task_.num_agents(), config_.policy.mlp);
+      impl_->cost_critic_opts.emplace_back(std::make_unique<torch::optim::Adam>(
+          impl_->cost_critics.back()->parameters(),
+          torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps)));
+      cost_value_norms_.emplace_back(config_.ppo.valuenorm_beta);
+    }
   }
+  lagrange_ = config_.ppo.constrained() ? config_.ppo.lagrange_init : 0.0;
   for (int r = 0; r < policy_->num_roles(); ++r) {
     impl_->actor_opts.emplace_back(std::make_unique<torch::optim::Adam>(
         policy_->actor(r)->parameters(),
@@ -111,17 +119,119 @@ bool Learner::ReadyToUpdate() const {
 
 common::WeightsBlob Learner::ExportWeights() { return policy_->Export(counters_.version); }
 
+namespace {
+
+// Values of s_k and s_{k+1} for every row of `flat` from one set of critics (before the update):
+// normalized V(s_k) (the clipping anchor) and both de-normalized.
+struct CriticValues {
+  std::vector<double> v_raw, nv_raw;
+  std::vector<float> v_norm;
+};
+
+CriticValues EvaluateCritics(std::vector<common::Critic>& critics, const std::vector<ValueNorm>& norms,
+                             bool use_valuenorm, const std::vector<std::vector<int64_t>>& rows,
+                             const std::vector<torch::Tensor>& in, const std::vector<torch::Tensor>& next_in,
+                             size_t n) {
+  CriticValues out;
+  out.v_raw.resize(n);
+  out.nv_raw.resize(n);
+  out.v_norm.resize(n);
+  torch::NoGradGuard no_grad;
+  for (size_t c = 0; c < critics.size(); ++c) {
+    if (rows[c].empty()) continue;
+    const torch::Tensor v = critics[c]->forward(in[c]).contiguous();
+    const torch::Tensor nv = critics[c]->forward(next_in[c]).contiguous();
+    for (size_t k = 0; k < rows[c].size(); ++k) {
+      const int64_t i = rows[c][k];
+      const double a = v.data_ptr<float>()[k], b = nv.data_ptr<float>()[k];
+      out.v_norm[i] = static_cast<float>(a);
+      out.v_raw[i] = use_valuenorm ? norms[c].Denormalize(a) : a;
+      out.nv_raw[i] = use_valuenorm ? norms[c].Denormalize(b) : b;
+    }
+  }
+  return out;
+}
+
+// Per-agent gamma^tau GAE over each trajectory (trajectories are consecutive in the flat order)
+// of the signal `get` (reward or cost).
+template <typename Get>
+void TrajectoryGae(const std::vector<std::vector<const common::MacroTransition*>>& trajs, const CriticValues& cv,
+                   const PpoConfig& ppo, Get get, std::vector<double>& adv, std::vector<double>& ret) {
+  size_t off = 0;
+  std::vector<GaeStep> steps;
+  for (const auto& tr : trajs) {
+    steps.clear();
+    for (size_t k = 0; k < tr.size(); ++k) {
+      const common::MacroTransition& t = *tr[k];
+      steps.push_back(GaeStep{get(t), t.gamma_pow, t.terminated, t.truncated, cv.v_raw[off + k], cv.nv_raw[off + k]});
+    }
+    ComputeGae(steps, ppo.gae_lambda, ppo.bootstrap_on_truncation, std::span<double>(adv).subspan(off, tr.size()),
+               std::span<double>(ret).subspan(off, tr.size()));
+    off += tr.size();
+  }
+}
+
+// Old normalized values and raw returns per critic, in critic_rows order.
+void CriticTargets(const std::vector<std::vector<int64_t>>& rows, const CriticValues& cv, const std::vector<double>& ret,
+                   std::vector<torch::Tensor>& old_v, std::vector<torch::Tensor>& returns) {
+  old_v.assign(rows.size(), torch::Tensor());
+  returns.assign(rows.size(), torch::Tensor());
+  for (size_t c = 0; c < rows.size(); ++c) {
+    if (rows[c].empty()) continue;
+    torch::Tensor ov = torch::empty({static_cast<int64_t>(rows[c].size())});
+    std::vector<double> rr;
+    rr.reserve(rows[c].size());
+    for (size_t k = 0; k < rows[c].size(); ++k) {
+      ov.data_ptr<float>()[k] = cv.v_norm[rows[c][k]];
+      rr.push_back(ret[rows[c][k]]);
+    }
+    old_v[c] = ov;
+    returns[c] = torch::tensor(rr, torch::kFloat64);
+  }
+}
+
+// One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss.
+double CriticStep(common::Critic& critic, torch::optim::Adam& opt, ValueNorm& norm, const PpoConfig& ppo,
+                  const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
+                  UpdateStats& st, double* grad_norm) {
+  torch::Tensor targets;
+  if (ppo.use_valuenorm) {
+    const std::vector<double> rv(returns.data_ptr<double>(), returns.data_ptr<double>() + returns.numel());
+    norm.Update(rv);
+    targets = ((returns - norm.mean()) / std::sqrt(norm.var())).to(torch::kFloat32);
+  } else {
+    targets = returns.to(torch::kFloat32);
+  }
+  Clock::time_point t0 = Clock::now();
+  const torch::Tensor v = critic->forward(in);
+  const torch::Tensor vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
+  st.forward_s += Since(t0);
+  t0 = Clock::now();
+  opt.zero_grad();
+  (vl * ppo.value_loss_coef).backward();
+  st.backward_s += Since(t0);
+  t0 = Clock::now();
+  const double gn = GradNorm(critic->parameters(), ppo.max_grad_norm);
+  if (grad_norm != nullptr) *grad_norm = gn;
+  opt.step();
+  st.optimizer_s += Since(t0);
+  return vl.item<double>();
+}
+
+}  // namespace
+
 UpdateStats Learner::Update() {
   if (pending_.empty()) throw std::logic_error("Learner::Update with no pending episodes");
   const PpoConfig& ppo = config_.ppo;
+  const bool constrained = ppo.constrained();
   UpdateStats st;
   const Clock::time_point t_assembly = Clock::now();
   const int n_agents = task_.num_agents();
   const int n_critics = static_cast<int>(impl_->critics.size());
 
-  // trajectories: per episode and agent, in seq order
+  // trajectories: per episode and agent, in seq order; the measured episode cost
   std::vector<std::vector<const common::MacroTransition*>> trajs;
-  double lag_sum = 0.0;
+  double lag_sum = 0.0, cost_sum = 0.0;
   st.policy_lag_min = 1e300;
   for (const auto& ep : pending_) {
     std::vector<std::vector<const common::MacroTransition*>> per_agent(n_agents);
@@ -131,6 +241,7 @@ UpdateStats Learner::Update() {
       lag_sum += lag;
       st.policy_lag_min = std::min(st.policy_lag_min, lag);
       st.policy_lag_max = std::max(st.policy_lag_max, lag);
+      cost_sum += t.cost_undiscounted;
     }
     for (auto& a : per_agent) {
       std::sort(a.begin(), a.end(), [](auto* x, auto* y) { return x->seq < y->seq; });
@@ -141,6 +252,11 @@ UpdateStats Learner::Update() {
   st.batch_env_steps = pending_env_steps_;
   st.batch_episodes = static_cast<int64_t>(pending_.size());
   st.policy_lag_mean = lag_sum / static_cast<double>(st.batch_transitions);
+  st.episode_cost = 0.5 * cost_sum / static_cast<double>(st.batch_episodes);
+
+  // the multiplier follows the measured cost (projected gradient ascent on the Lagrangian)
+  if (constrained) lagrange_ = std::max(0.0, lagrange_ + ppo.lagrange_lr * (st.episode_cost - ppo.cost_limit));
+  st.lagrange_multiplier = lagrange_;
 
   // flat order and per-critic groups
   std::vector<const common::MacroTransition*> flat;
@@ -148,45 +264,28 @@ UpdateStats Learner::Update() {
   const auto critic_of = [&](int agent) { return ppo.critic_per_agent ? agent : 0; };
   std::vector<std::vector<int64_t>> critic_rows(n_critics);
   for (size_t i = 0; i < flat.size(); ++i) critic_rows[critic_of(flat[i]->agent)].push_back(static_cast<int64_t>(i));
-
-  // values of s_k and s_{k+1} with the critics before the update (normalized and raw)
-  std::vector<double> v_raw(flat.size()), nv_raw(flat.size());
-  std::vector<float> v_norm(flat.size());
-  std::vector<torch::Tensor> critic_in(n_critics);
-  {
-    torch::NoGradGuard no_grad;
-    for (int c = 0; c < n_critics; ++c) {
-      std::vector<const common::MacroTransition*> ts;
-      for (int64_t i : critic_rows[c]) ts.push_back(flat[i]);
-      if (ts.empty()) continue;
-      critic_in[c] = CriticInput(ts, task_.state_dim, n_agents, false);
-      const torch::Tensor v = impl_->critics[c]->forward(critic_in[c]).contiguous();
-      const torch::Tensor nv = impl_->critics[c]->forward(CriticInput(ts, task_.state_dim, n_agents, true)).contiguous();
-      for (size_t k = 0; k < ts.size(); ++k) {
-        const int64_t i = critic_rows[c][k];
-        v_norm[i] = v.data_ptr<float>()[k];
-        const double a = v.data_ptr<float>()[k], b = nv.data_ptr<float>()[k];
-        v_raw[i] = ppo.use_valuenorm ? value_norms_[c].Denormalize(a) : a;
-        nv_raw[i] = ppo.use_valuenorm ? value_norms_[c].Denormalize(b) : b;
-      }
-    }
+  std::vector<torch::Tensor> critic_in(n_critics), critic_next_in(n_critics);
+  for (int c = 0; c < n_critics; ++c) {
+    std::vector<const common::MacroTransition*> ts;
+    for (int64_t i : critic_rows[c]) ts.push_back(flat[i]);
+    if (ts.empty()) continue;
+    critic_in[c] = CriticInput(ts, task_.state_dim, n_agents, false);
+    critic_next_in[c] = CriticInput(ts, task_.state_dim, n_agents, true);
   }
 
-  // per-agent gamma^tau GAE over each trajectory
+  // values before the update, then per-agent gamma^tau GAE of reward (and cost)
+  const CriticValues values = EvaluateCritics(impl_->critics, value_norms_, ppo.use_valuenorm, critic_rows, critic_in,
+                                              critic_next_in, flat.size());
   std::vector<double> adv(flat.size()), ret(flat.size());
-  {
-    size_t off = 0;
-    std::vector<GaeStep> steps;
-    for (const auto& tr : trajs) {
-      steps.clear();
-      for (size_t k = 0; k < tr.size(); ++k) {
-        const common::MacroTransition& t = *tr[k];
-        steps.push_back(GaeStep{t.reward, t.gamma_pow, t.terminated, t.truncated, v_raw[off + k], nv_raw[off + k]});
-      }
-      ComputeGae(steps, ppo.gae_lambda, ppo.bootstrap_on_truncation,
-                 std::span<double>(adv).subspan(off, tr.size()), std::span<double>(ret).subspan(off, tr.size()));
-      off += tr.size();
-    }
+  TrajectoryGae(trajs, values, ppo, [](const common::MacroTransition& t) { return t.reward; }, adv, ret);
+  CriticValues cost_values;
+  std::vector<double> cost_adv, cost_ret;
+  if (constrained) {
+    cost_values = EvaluateCritics(impl_->cost_critics, cost_value_norms_, ppo.use_valuenorm, critic_rows, critic_in,
+                                  critic_next_in, flat.size());
+    cost_adv.resize(flat.size());
+    cost_ret.resize(flat.size());
+    TrajectoryGae(trajs, cost_values, ppo, [](const common::MacroTransition& t) { return t.cost; }, cost_adv, cost_ret);
   }
   // explained variance of the pre-update values
   {
@@ -196,7 +295,7 @@ UpdateStats Learner::Update() {
     double var_r = 0, var_e = 0;
     for (size_t i = 0; i < flat.size(); ++i) {
       var_r += (ret[i] - mr) * (ret[i] - mr);
-      const double e = ret[i] - v_raw[i];
+      const double e = ret[i] - values.v_raw[i];
       mv += e;
       var_e += e * e;
     }
@@ -212,12 +311,13 @@ UpdateStats Learner::Update() {
   for (int r = 0; r < n_roles; ++r) {
     std::vector<const common::MacroTransition*> ts;
     std::vector<int> agents;
-    std::vector<double> rows_adv;
+    std::vector<double> rows_adv, rows_cost_adv;
     for (size_t i = 0; i < flat.size(); ++i) {
       if (policy_->role_of(flat[i]->agent) != r) continue;
       ts.push_back(flat[i]);
       agents.push_back(flat[i]->agent);
       rows_adv.push_back(adv[i]);
+      if (constrained) rows_cost_adv.push_back(cost_adv[i]);
     }
     if (ts.empty()) continue;
     const int obs_dim = task_.agents[ts.front()->agent].obs_dim;
@@ -225,29 +325,26 @@ UpdateStats Learner::Update() {
     a_in[r] = policy_->MakeInput(r, std::span<const float>(obs.data_ptr<float>(), obs.numel()), agents).clone();
     a_act[r] = Rows(ts, task_.agents[ts.front()->agent].action_dim(), [](const common::MacroTransition& t) -> const std::vector<float>& { return t.action; });
     torch::Tensor lp = torch::empty({static_cast<int64_t>(ts.size())});
-    for (size_t k = 0; k < ts.size(); ++k) lp[k] = ts[k]->log_prob;
+    for (size_t k = 0; k < ts.size(); ++k) lp.data_ptr<float>()[k] = ts[k]->log_prob;
     a_logp[r] = lp;
-    torch::Tensor at = torch::tensor(rows_adv, torch::kFloat64).to(torch::kFloat32);
+    torch::Tensor at = torch::tensor(rows_adv, torch::kFloat64);
     if (ppo.advantage_norm && at.numel() > 1) at = (at - at.mean()) / (at.std() + 1e-5);
-    a_adv[r] = at;
+    if (constrained) {
+      // the cost advantage is centred, not scaled: its size is what lambda weighs
+      torch::Tensor ct = torch::tensor(rows_cost_adv, torch::kFloat64);
+      if (ppo.advantage_norm) ct = ct - ct.mean();
+      at = (at - lagrange_ * ct) / (1.0 + lagrange_);
+    }
+    a_adv[r] = at.to(torch::kFloat32);
   }
   // critic tensors: old normalized values and raw returns
-  std::vector<torch::Tensor> c_old(n_critics), c_ret(n_critics);
-  for (int c = 0; c < n_critics; ++c) {
-    if (critic_rows[c].empty()) continue;
-    torch::Tensor ov = torch::empty({static_cast<int64_t>(critic_rows[c].size())});
-    std::vector<double> rr;
-    for (size_t k = 0; k < critic_rows[c].size(); ++k) {
-      ov[static_cast<int64_t>(k)] = v_norm[critic_rows[c][k]];
-      rr.push_back(ret[critic_rows[c][k]]);
-    }
-    c_old[c] = ov;
-    c_ret[c] = torch::tensor(rr, torch::kFloat64);
-  }
+  std::vector<torch::Tensor> c_old, c_ret, cc_old, cc_ret;
+  CriticTargets(critic_rows, values, ret, c_old, c_ret);
+  if (constrained) CriticTargets(critic_rows, cost_values, cost_ret, cc_old, cc_ret);
   st.assembly_s = Since(t_assembly);
 
   // PPO epochs over minibatches
-  double sum_pl = 0, sum_vl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
+  double sum_pl = 0, sum_vl = 0, sum_cvl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
   int n_terms = 0, n_vterms = 0;
   for (int epoch = 0; epoch < ppo.ppo_epochs; ++epoch) {
     std::vector<torch::Tensor> a_perm(n_roles), c_perm(n_critics);
@@ -285,36 +382,20 @@ UpdateStats Learner::Update() {
         sum_cf += pl.clip_fraction.item<double>();
         ++n_terms;
       }
-      // critics
+      // critics (and cost critics, on the same rows)
       for (int c = 0; c < n_critics; ++c) {
         if (!c_old[c].defined()) continue;
         const int64_t n = c_old[c].size(0);
         const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
         if (hi <= lo) continue;
         const torch::Tensor idx = c_perm[c].slice(0, lo, hi);
-        const torch::Tensor returns = c_ret[c].index_select(0, idx);
-        torch::Tensor targets;
-        if (ppo.use_valuenorm) {
-          const std::vector<double> rv(returns.data_ptr<double>(), returns.data_ptr<double>() + returns.numel());
-          value_norms_[c].Update(rv);
-          targets = ((returns - value_norms_[c].mean()) / std::sqrt(value_norms_[c].var())).to(torch::kFloat32);
-        } else {
-          targets = returns.to(torch::kFloat32);
+        const torch::Tensor in = critic_in[c].index_select(0, idx);
+        sum_vl += CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
+                             c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), st, &st.critic_grad_norm);
+        if (constrained) {
+          sum_cvl += CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo, in,
+                                cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), st, nullptr);
         }
-        Clock::time_point t0 = Clock::now();
-        const torch::Tensor v = impl_->critics[c]->forward(critic_in[c].index_select(0, idx));
-        const torch::Tensor vl = ValueLoss(v, c_old[c].index_select(0, idx), targets, ppo.clip,
-                                           ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
-        st.forward_s += Since(t0);
-        t0 = Clock::now();
-        impl_->critic_opts[c]->zero_grad();
-        (vl * ppo.value_loss_coef).backward();
-        st.backward_s += Since(t0);
-        t0 = Clock::now();
-        st.critic_grad_norm = GradNorm(impl_->critics[c]->parameters(), ppo.max_grad_norm);
-        impl_->critic_opts[c]->step();
-        st.optimizer_s += Since(t0);
-        sum_vl += vl.item<double>();
         ++n_vterms;
       }
     }
@@ -324,6 +405,7 @@ UpdateStats Learner::Update() {
   st.approx_kl = n_terms ? sum_kl / n_terms : 0.0;
   st.clip_fraction = n_terms ? sum_cf / n_terms : 0.0;
   st.value_loss = n_vterms ? sum_vl / n_vterms : 0.0;
+  st.cost_value_loss = n_vterms ? sum_cvl / n_vterms : 0.0;
   st.lr = ppo.lr;
   st.critic_lr = ppo.critic_lr;
 

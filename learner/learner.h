@@ -24,6 +24,10 @@ struct UpdateStats {
   int64_t version = 0;           // policy version after the update
   double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
   double explained_variance = 0;
+  double cost_value_loss = 0;      // cost critics' loss (0 unless cost_limit is set)
+  double episode_cost = 0;         // mean over the batch's episodes of half the summed agent
+                                   // costs (= collisions); what the multiplier is updated from
+  double lagrange_multiplier = 0;  // lambda used in this update (0 unless cost_limit is set)
   double actor_grad_norm = 0, critic_grad_norm = 0;  // last minibatch, mean over networks
   double lr = 0, critic_lr = 0;
   int64_t batch_transitions = 0;
@@ -67,6 +71,9 @@ class Learner {
   int64_t pending_transitions() const { return pending_transitions_; }
   int64_t pending_env_steps() const { return pending_env_steps_; }
 
+  // The PPO-Lagrangian multiplier (lagrange_init until the first update; 0 when unconstrained).
+  double lagrange_multiplier() const { return lagrange_; }
+
   // Actor weights at the current version.
   common::WeightsBlob ExportWeights();
   // The actors (role order) for in-process inference or evaluation.
@@ -87,6 +94,8 @@ class Learner {
   std::unique_ptr<common::PolicyBank> policy_;
   std::unique_ptr<Impl> impl_;
   std::vector<ValueNorm> value_norms_;  // one per critic
+  std::vector<ValueNorm> cost_value_norms_;  // one per cost critic (cost_limit set)
+  double lagrange_ = 0.0;
   std::vector<std::vector<common::MacroTransition>> pending_;  // whole episodes
   int64_t pending_transitions_ = 0;
   int64_t pending_env_steps_ = 0;

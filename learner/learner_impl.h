@@ -16,6 +16,8 @@ struct Learner::Impl {
   std::vector<common::Critic> critics;                            // one per critic
   std::vector<std::unique_ptr<torch::optim::Adam>> critic_opts;   // one per critic
   std::vector<std::unique_ptr<torch::optim::Adam>> actor_opts;    // one per role
+  std::vector<common::Critic> cost_critics;                       // cost_limit set: one per critic
+  std::vector<std::unique_ptr<torch::optim::Adam>> cost_critic_opts;
   at::Generator shuffle_gen;                                      // minibatch permutations
 };
 

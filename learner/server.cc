@@ -131,7 +131,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "cost,collisions,macro_actions_per_episode,episode_length,env_steps_per_second,"
                "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
                "clip_fraction,explained_variance,actor_grad_norm,critic_grad_norm,lr,batch_transitions,"
-               "batch_env_steps,update_s,wall_s\n";
+               "batch_env_steps,update_s,wall_s,episode_cost,lagrange_multiplier,cost_value_loss\n";
   }
 
   EventWriter events(sc.run_dir);
@@ -373,10 +373,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     if (sc.env_steps_budget > 0 && r60 > 0) eta = static_cast<double>(sc.env_steps_budget - learner.counters().env_steps) / r60;
     spdlog::info(
         "update {} | env steps {} ({:.0f}/s 10s, {:.0f}/s 60s) | episodes {} | return {:.3f} eval {} | cost {:.3f} | "
-        "macro/ep {:.1f} | lag {:.0f}/{:.2f}/{:.0f} | pi {:.4f} v {:.4f} ent {:.3f} kl {:.4f} | ETA {}",
+        "macro/ep {:.1f} | lag {:.0f}/{:.2f}/{:.0f} | pi {:.4f} v {:.4f} ent {:.3f} kl {:.4f}{} | ETA {}",
         st.update, learner.counters().env_steps, r10, r60, learner.counters().episodes, Mean(ep_returns),
         Fmt(last_eval_return), Mean(ep_costs), Mean(ep_macros), st.policy_lag_min, st.policy_lag_mean,
         st.policy_lag_max, st.policy_loss, st.value_loss, st.entropy, st.approx_kl,
+        config.ppo.constrained() ? fmt::format(" | ep cost {:.3f} lambda {:.3f}", st.episode_cost, st.lagrange_multiplier)
+                                 : std::string(),
         std::isnan(eta) ? std::string("?") : Fmt(eta) + " s");
     metrics << st.update << ',' << st.version << ',' << learner.counters().env_steps << ','
             << learner.counters().episodes << ',' << Fmt(Mean(ep_returns)) << ',' << Fmt(last_eval_return) << ','
@@ -387,7 +389,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             << Fmt(st.entropy) << ',' << Fmt(st.approx_kl) << ',' << Fmt(st.clip_fraction) << ','
             << Fmt(st.explained_variance) << ',' << Fmt(st.actor_grad_norm) << ',' << Fmt(st.critic_grad_norm)
             << ',' << Fmt(st.lr) << ',' << st.batch_transitions << ',' << st.batch_env_steps << ','
-            << Fmt(update_s) << ',' << Fmt(t) << '\n';
+            << Fmt(update_s) << ',' << Fmt(t) << ',' << Fmt(st.episode_cost) << ','
+            << Fmt(st.lagrange_multiplier) << ',' << Fmt(st.cost_value_loss) << '\n';
     metrics.flush();
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;
@@ -408,6 +411,11 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     scalar("loss/approx_kl", st.approx_kl);
     scalar("loss/clip_fraction", st.clip_fraction);
     scalar("loss/explained_variance", st.explained_variance);
+    if (config.ppo.constrained()) {
+      scalar("constraint/episode_cost", st.episode_cost);
+      scalar("constraint/lagrange_multiplier", st.lagrange_multiplier);
+      scalar("loss/cost_value", st.cost_value_loss);
+    }
     scalar("perf/env_steps_per_second", r10);
     scalar("perf/policy_lag_mean", st.policy_lag_mean);
     scalar("perf/update_seconds", update_s);

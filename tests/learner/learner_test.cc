@@ -1,8 +1,10 @@
-// PPO loss pieces on tiny tensors; checkpoint round trip.
+// PPO loss pieces on tiny tensors; checkpoint round trip; config keys; PPO-Lagrangian.
 #include "learner/learner.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -50,12 +52,13 @@ struct Trained {
   std::unique_ptr<Learner> learner;
 };
 
-Trained TrainSome(int updates, uint64_t seed) {
+Trained TrainSome(int updates, uint64_t seed, double cost_limit = -1.0) {
   Trained t;
   actor::env::ScenarioParams p = actor::env::ResolveScenarioParams("simple_spread", {});
   LearnerConfig lc;
   lc.batch_size = 500;
   lc.ppo.ppo_epochs = 2;
+  lc.ppo.cost_limit = cost_limit;
   lc.seed = seed;
   actor::WorkerConfig wc;
   wc.num_envs = 4;
@@ -110,6 +113,36 @@ TEST(CheckpointTest, RoundTripRestoresParametersOptimizerStateAndCounters) {
   fs::remove_all(dir);
 }
 
+TEST(CheckpointTest, ConstrainedLearnersRestoreCostCriticsAndTheMultiplier) {
+  const fs::path dir = fs::temp_directory_path() / ("ckpt_cost_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  // random simple_spread policies collide, so a limit of 0.1 collisions raises lambda at once
+  Trained a = TrainSome(2, 1, 0.1);
+  ASSERT_GT(a.learner->lagrange_multiplier(), 0.0);
+  const std::string path = WriteCheckpoint(*a.learner, dir.string(), 2);
+  Trained b = TrainSome(1, 77, 0.1);
+  b.learner->LoadFrom(path);
+  EXPECT_EQ(b.learner->lagrange_multiplier(), a.learner->lagrange_multiplier());
+  std::vector<actor::FinishedEpisode> eps;
+  while (!a.learner->ReadyToUpdate()) {
+    eps.clear();
+    a.worker->Step(eps);
+    for (const auto& e : eps) {
+      a.learner->AddEpisode(e.transitions, e.stats.length);
+      b.learner->AddEpisode(e.transitions, e.stats.length);
+    }
+  }
+  const UpdateStats sa = a.learner->Update();
+  const UpdateStats sb = b.learner->Update();
+  EXPECT_EQ(sa.cost_value_loss, sb.cost_value_loss) << "cost critics, their optimizers and ValueNorms";
+  EXPECT_EQ(b.learner->ExportWeights().params, a.learner->ExportWeights().params);
+  // an unconstrained checkpoint has no cost critics to resume a constrained learner from
+  Trained u = TrainSome(1, 5);
+  const std::string plain = WriteCheckpoint(*u.learner, (dir / "plain").string(), 1);
+  EXPECT_THROW(b.learner->LoadFrom(plain), std::runtime_error);
+  fs::remove_all(dir);
+}
+
 TEST(CheckpointTest, TornCheckpointsAreNeverLoadedAndOldOnesArePruned) {
   const fs::path dir = fs::temp_directory_path() / ("ckpt_torn_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -145,6 +178,149 @@ TEST(LearnerTest, StaleEpisodesAreDroppedAndCounted) {
   EXPECT_EQ(l.counters().dropped_stale, static_cast<int64_t>(ts.size()));
   ts[0].obs.pop_back();
   EXPECT_THROW(l.AddEpisode(ts, 25), std::invalid_argument);
+}
+
+TEST(LearnerConfigTest, CostLimitKeysParseAndBadValuesNameTheKeyAndWhatIsAllowed) {
+  LearnerConfig c;
+  EXPECT_FALSE(c.ppo.constrained());
+  common::KeyValues kv = {{"cost_limit", "0.5"}, {"lagrange_lr", "0.2"}, {"lagrange_init", "1"}};
+  ApplyLearnerOverrides(kv, c);
+  EXPECT_TRUE(kv.empty());
+  EXPECT_TRUE(c.ppo.constrained());
+  EXPECT_EQ(c.ppo.cost_limit, 0.5);
+  EXPECT_EQ(c.ppo.lagrange_lr, 0.2);
+  EXPECT_EQ(c.ppo.lagrange_init, 1.0);
+  // the saved form reads back
+  common::KeyValues saved = LearnerConfigToKeyValues(c);
+  LearnerConfig back;
+  ApplyLearnerOverrides(saved, back);
+  EXPECT_EQ(back.ppo.cost_limit, 0.5);
+  kv = {{"cost_limit", "none"}};
+  ApplyLearnerOverrides(kv, c);
+  EXPECT_FALSE(c.ppo.constrained());
+  EXPECT_EQ(LearnerConfigToKeyValues(c).at("cost_limit"), "none");
+  const auto error_of = [](const std::string& k, const std::string& v) {
+    LearnerConfig x;
+    common::KeyValues bad = {{k, v}};
+    try {
+      ApplyLearnerOverrides(bad, x);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of("cost_limit", "lots").find("cost_limit='lots' (allowed: a number >= 0"), std::string::npos);
+  EXPECT_NE(error_of("cost_limit", "-1").find("or none"), std::string::npos);
+  EXPECT_NE(error_of("lagrange_lr", "0").find("lagrange_lr"), std::string::npos);
+  EXPECT_NE(error_of("lagrange_init", "-0.5").find("lagrange_init"), std::string::npos);
+}
+
+// A one-step bandit: the action a ~ N(mu, sigma) earns no reward and costs 1 when a > 0.
+struct CostBandit {
+  common::TaskSpec task;
+  CostBandit() {
+    task.scenario = "cost_bandit";
+    task.mode = "macro";
+    task.state_dim = 1;
+    common::AgentTaskSpec a;
+    a.name = "agent_0";
+    a.team = "good";
+    a.role = "agent";
+    a.obs_dim = 1;
+    a.heads = {common::ActionHead{common::HeadKind::kGaussian, 1, "waypoint"}};
+    task.agents.push_back(a);
+  }
+  // Fills the learner with one batch of episodes from its own policy; returns the share of
+  // episodes with cost (a > 0).
+  static double Collect(Learner& l, int episodes) {
+    int costly = 0;
+    std::vector<float> act, lp;
+    const std::vector<float> obs(static_cast<size_t>(episodes), 0.0f);
+    const std::vector<int> agents(static_cast<size_t>(episodes), 0);
+    l.policy().Act(0, obs, agents, false, act, lp);
+    for (int e = 0; e < episodes; ++e) {
+      common::MacroTransition t;
+      t.episode_id = e;
+      t.policy_version = l.counters().version;
+      t.duration = 1;
+      t.obs = t.state = t.next_obs = t.next_state = {0.0f};
+      t.action = {act[e]};
+      t.log_prob = lp[e];
+      t.cost = t.cost_undiscounted = act[e] > 0.0f ? 1.0 : 0.0;
+      t.gamma_pow = 0.99;
+      t.terminated = true;
+      costly += act[e] > 0.0f ? 1 : 0;
+      l.AddEpisode(std::span<const common::MacroTransition>(&t, 1), 1);
+    }
+    return static_cast<double>(costly) / episodes;
+  }
+};
+
+LearnerConfig BanditConfig(double cost_limit) {
+  LearnerConfig lc;
+  lc.batch_size = 256;
+  lc.batch_unit = "transitions";
+  lc.ppo.cost_limit = cost_limit;
+  lc.ppo.lagrange_lr = 1.0;
+  lc.ppo.entropy_coef = 0.0;
+  lc.seed = 11;
+  return lc;
+}
+
+TEST(LagrangianTest, TheMultiplierFollowsTheMeasuredCostAndStaysNonNegative) {
+  CostBandit bandit;
+  LearnerConfig lc = BanditConfig(0.1);
+  lc.ppo.lagrange_lr = 0.5;
+  lc.ppo.lagrange_init = 0.25;
+  Learner l(bandit.task, lc);
+  EXPECT_EQ(l.lagrange_multiplier(), 0.25);
+  // measured cost = half the summed agent costs per episode (one agent here): share / 2
+  const double share = CostBandit::Collect(l, 256);
+  const UpdateStats st = l.Update();
+  EXPECT_NEAR(st.episode_cost, share / 2, 1e-12);
+  EXPECT_NEAR(st.lagrange_multiplier, std::max(0.0, 0.25 + 0.5 * (share / 2 - 0.1)), 1e-12);
+  EXPECT_EQ(l.lagrange_multiplier(), st.lagrange_multiplier);
+
+  // a limit above any reachable cost drives lambda down to exactly 0 and holds it there
+  LearnerConfig loose = BanditConfig(5.0);
+  loose.ppo.lagrange_init = 2.0;
+  Learner m(bandit.task, loose);
+  for (int u = 0; u < 3; ++u) {
+    CostBandit::Collect(m, 256);
+    const UpdateStats s = m.Update();
+    EXPECT_GE(s.lagrange_multiplier, 0.0);
+    if (u > 0) {
+      EXPECT_EQ(s.lagrange_multiplier, 0.0);
+    }
+  }
+  // unconstrained: no multiplier, no cost critics at work, yet the cost is still measured
+  Learner free(bandit.task, BanditConfig(-1.0));
+  const double free_share = CostBandit::Collect(free, 256);
+  const UpdateStats fs = free.Update();
+  EXPECT_EQ(fs.lagrange_multiplier, 0.0);
+  EXPECT_EQ(fs.cost_value_loss, 0.0);
+  EXPECT_NEAR(fs.episode_cost, free_share / 2, 1e-12);
+}
+
+TEST(LagrangianTest, ACostLimitTeachesThePolicyToAvoidTheCostAnUnconstrainedOneIgnores) {
+  CostBandit bandit;
+  Learner constrained(bandit.task, BanditConfig(0.02));
+  Learner free(bandit.task, BanditConfig(-1.0));
+  double share_c = 0, share_f = 0;
+  for (int u = 0; u < 30; ++u) {
+    share_c = CostBandit::Collect(constrained, 256);
+    share_f = CostBandit::Collect(free, 256);
+    constrained.Update();
+    free.Update();
+  }
+  share_c = CostBandit::Collect(constrained, 256);
+  share_f = CostBandit::Collect(free, 256);
+  std::printf("cost bandit: costly share constrained %.3f, unconstrained %.3f, lambda %.3f\n", share_c, share_f,
+              constrained.lagrange_multiplier());
+  // the limit (0.02 per episode = 4% costly actions) is met or nearly so; free stays near 50%
+  EXPECT_LT(share_c, 0.1);
+  EXPECT_GT(share_f, 0.3);
+  EXPECT_GT(constrained.lagrange_multiplier(), 0.0);
 }
 
 }  // namespace
