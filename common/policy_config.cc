@@ -12,4 +12,11 @@ void MlpConfig::Validate() const {
   }
 }
 
+void PolicyConfig::Validate() const {
+  mlp.Validate();
+  if (!(log_std_init >= -5.0 && log_std_init <= 2.0)) {
+    throw std::invalid_argument("log_std_init must be in [-5, 2]");
+  }
+}
+
 }  // namespace macmappo::common

@@ -21,8 +21,9 @@ struct MlpConfig {
 struct PolicyConfig {
   MlpConfig mlp;                 // trunk settings
   bool actor_agent_id = false;   // append the agent-id one-hot to actor inputs
+  double log_std_init = 0.0;     // initial log-std of every Gaussian head, in [-5, 2]
 
-  void Validate() const { mlp.Validate(); }
+  void Validate() const;
 };
 
 }  // namespace macmappo::common

@@ -6,7 +6,7 @@
 
 namespace macmappo::common {
 
-// Applies hidden, layers, activation, feature_norm, actor_agent_id from `kv` to `config` and
+// Applies hidden, layers, activation, feature_norm, actor_agent_id, log_std_init from `kv` to `config` and
 // removes them from `kv`. Throws std::invalid_argument naming the key.
 void ApplyPolicyOverrides(KeyValues& kv, PolicyConfig& config);
 

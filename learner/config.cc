@@ -53,7 +53,7 @@ const std::vector<std::string>& LearnerKeys() {
       "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
       "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
-      "feature_norm", "actor_agent_id", "batch_size", "batch_unit", "max_policy_lag", "seed",
+      "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_unit", "max_policy_lag", "seed",
       "keep_checkpoints", "checkpoint_every", "torch_threads"};
   return kKeys;
 }
@@ -133,6 +133,7 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"hidden", std::to_string(c.policy.mlp.hidden)},
       {"layers", std::to_string(c.policy.mlp.layers)}, {"activation", c.policy.mlp.activation},
       {"feature_norm", b(c.policy.mlp.feature_norm)}, {"actor_agent_id", b(c.policy.actor_agent_id)},
+      {"log_std_init", Num(c.policy.log_std_init)},
       {"batch_size", std::to_string(c.batch_size)}, {"batch_unit", c.batch_unit},
       {"max_policy_lag", std::to_string(c.max_policy_lag)}, {"seed", std::to_string(c.seed)},
       {"keep_checkpoints", std::to_string(c.keep_checkpoints)},

@@ -34,7 +34,8 @@ struct PpoConfig {
   // The limit is on the measured episode cost: half the sum of the agents' undiscounted costs,
   // i.e. the episode's collisions (each contact costs both agents 1). Cost critics (as many as
   // value critics, each with its own ValueNorm) give cost advantages by the same gamma^tau GAE;
-  // the policy ascends (A - lambda A_c) / (1 + lambda) with A normalized and A_c centred, and
+  // the policy ascends (A - lambda A_c) / (1 + lambda) with A normalized and A_c centred (then
+  // standardized again with advantage_norm), and
   // before each update lambda <- max(0, lambda + lagrange_lr (mean episode cost - cost_limit)).
   double cost_limit = -1.0;       // < 0: off (config value "none")
   double lagrange_lr = 0.05;      // multiplier step per update per unit of cost excess, > 0
@@ -63,7 +64,8 @@ struct LearnerConfig {
 // Applies the learner keys of `kv` (lr, critic_lr, adam_eps, ppo_epochs, num_minibatches, clip,
 // entropy_coef, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
-// critic_per_agent, hidden, layers, activation, feature_norm, actor_agent_id, batch_size,
+// critic_per_agent, cost_limit, lagrange_lr, lagrange_init, hidden, layers, activation,
+// feature_norm, actor_agent_id, log_std_init, batch_size,
 // batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads) and removes
 // them from `kv`; validates. Throws std::invalid_argument naming the key.
 void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& config);

@@ -334,6 +334,9 @@ UpdateStats Learner::Update() {
       torch::Tensor ct = torch::tensor(rows_cost_adv, torch::kFloat64);
       if (ppo.advantage_norm) ct = ct - ct.mean();
       at = (at - lagrange_ * ct) / (1.0 + lagrange_);
+      // standardized again, so the entropy bonus keeps its weight against the advantage as
+      // lambda grows (dividing by 1 + lambda alone shrinks the advantage and lets entropy rise)
+      if (ppo.advantage_norm && at.numel() > 1) at = (at - at.mean()) / (at.std() + 1e-5);
     }
     a_adv[r] = at.to(torch::kFloat32);
   }

@@ -40,8 +40,16 @@ EXPERIMENTS=(
   "speaker_listener_macro|configs/simple_speaker_listener_macro.conf|2000000|"
   "speaker_listener_primitive|configs/simple_speaker_listener_primitive.conf|2000000|"
   "push_macro|configs/simple_push_macro.conf|2000000|"
+  "push_primitive|configs/simple_push_primitive.conf|2000000|"
   "adversary_macro|configs/simple_adversary_macro.conf|2000000|"
+  "adversary_primitive|configs/simple_adversary_primitive.conf|2000000|"
   "tag_macro|configs/simple_tag_macro.conf|2000000|"
+  "tag_primitive|configs/simple_tag_primitive.conf|2000000|"
+  # PPO-Lagrangian on simple_spread macro: the target limit, then more points of the trade-off
+  "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
+  "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
+  "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
+  "spread_macro_cost2|configs/simple_spread_macro.conf|2000000|cost_limit=2"
 )
 
 if [ "$report_only" -eq 0 ]; then
@@ -69,6 +77,7 @@ PLOTS=(
   "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
   "reference|reference_macro reference_primitive|eval_team_return team_return macro_actions_per_episode"
   "simple|simple_macro simple_primitive|eval_return train_return"
+  "spread_cost|spread_macro spread_macro_cost0.5|eval_team_return collisions lagrange_multiplier"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

@@ -84,7 +84,8 @@ def main():
             "collisions": mean_std([s["eval"].get("collisions_mean", float("nan")) for s in seeds])[0],
             "macro": mean_std([s["eval"].get("macro_actions_mean", float("nan")) for s in seeds])[0],
             "rate": mean_std([float(s["last"]["env_steps"]) / max(1e-9, float(s["last"]["wall_s"])) for s in seeds])[0],
-            "score": None, "reach07": None,
+            "score": None, "reach07": None, "cost_limit": kv.get("cost_limit", "none"),
+            "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
         }
         if anchor:
             row["score"] = (m - anchor["random"]) / (anchor["oracle"] - anchor["random"])
@@ -119,6 +120,31 @@ def main():
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
             "%.3f" % r["score"] if r["score"] is not None else "", r["collisions"], r["macro"], r["rate"],
             fmt_reach(r["reach07"])))
+    # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
+    trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None
+             and r["name"].startswith("spread_macro")]
+    if any(r["cost_limit"] != "none" for r in trade):
+        trade.sort(key=lambda r: float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"]))
+        lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
+                  "`cost_limit` = allowed collisions per episode; collisions and score from the same 100 "
+                  "deterministic evaluation episodes per seed; lambda = the Lagrange multiplier at the last update.",
+                  "", "| experiment | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
+                  "|---|---|---|---|---|---|"]
+        for r in trade:
+            lines.append("| %s | %s | %d | %.2f | %.3f | %.3f |" % (r["name"], r["cost_limit"], r["seeds"], r["collisions"],
+                                                                r["score"], r["lagrange"]))
+        dat = os.path.join(img, "results_tradeoff.dat")
+        with open(dat, "w") as f:
+            for r in trade:
+                f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
+        png = os.path.join(img, "results_spread_cost_tradeoff.png")
+        script = ("set terminal pngcairo size 800,500; set output '%s'; set title 'simple_spread macro: score vs "
+                  "collisions over cost_limit (labels)'; set xlabel 'collisions / episode (eval)'; set ylabel "
+                  "'normalized score (eval)'; set grid; plot '%s' using 1:2 with linespoints pt 7 notitle, "
+                  "'' using 1:2:3 with labels offset 1,1 notitle" % (png, dat))
+        if os.system("gnuplot -e \"%s\" 2>/dev/null" % script) != 0:
+            print("results_report: gnuplot failed for the trade-off plot", file=sys.stderr)
+        os.remove(dat)
     lines += ["", "Plots (mean and band over seeds, against env steps):", ""]
     for f in sorted(glob.glob(os.path.join(img, "results_*.png"))):
         lines.append("![%s](%s)" % (os.path.basename(f)[:-4], os.path.relpath(f, os.path.dirname(out_md))))

@@ -58,7 +58,7 @@ torch::Tensor GaussianEntropy(const torch::Tensor& log_std, int64_t batch) {
   return (0.5 + 0.5 * kLog2Pi + log_std).sum().expand({batch});
 }
 
-ActorImpl::ActorImpl(int in_dim, const std::vector<ActionHead>& h, const MlpConfig& config)
+ActorImpl::ActorImpl(int in_dim, const std::vector<ActionHead>& h, const MlpConfig& config, double log_std_init)
     : heads(h) {
   trunk = register_module("trunk", MlpTrunk(in_dim, config));
   outputs = register_module("outputs", torch::nn::ModuleList());
@@ -68,7 +68,7 @@ ActorImpl::ActorImpl(int in_dim, const std::vector<ActionHead>& h, const MlpConf
     InitLinear(l, 0.01);
     outputs->push_back(l);
     if (head.kind == HeadKind::kGaussian) {
-      log_stds.push_back(register_parameter("log_std" + std::to_string(k), torch::zeros({head.size})));
+      log_stds.push_back(register_parameter("log_std" + std::to_string(k), torch::full({head.size}, log_std_init)));
       action_dim += head.size;
     } else {
       log_stds.emplace_back();

@@ -39,7 +39,8 @@ struct ActionEval {
 // have a logits layer with gain 0.01. The joint distribution is the product of the heads.
 struct ActorImpl : torch::nn::Module {
   // `in_dim` = obs_dim (+ num_agents when the agent-id one-hot is appended).
-  ActorImpl(int in_dim, const std::vector<ActionHead>& heads, const MlpConfig& config);
+  ActorImpl(int in_dim, const std::vector<ActionHead>& heads, const MlpConfig& config,
+            double log_std_init = 0.0);
 
   // obs [B, in_dim] -> (actions [B, action_dim], log_prob [B]). Gaussian samples are unclipped;
   // categorical indices are stored as floats. `deterministic` takes means / argmax (log_prob is

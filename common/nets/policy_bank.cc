@@ -18,7 +18,7 @@ PolicyBank::PolicyBank(const TaskSpec& task, const PolicyConfig& config)
       roles_.push_back(a.role);
       const int in_dim = a.obs_dim + (config_.actor_agent_id ? task.num_agents() : 0);
       input_dims_.push_back(in_dim);
-      actors_.emplace_back(in_dim, a.heads, config_.mlp);
+      actors_.emplace_back(in_dim, a.heads, config_.mlp, config_.log_std_init);
     } else {
       // agents that share an actor must share its layout
       const AgentTaskSpec& first = task.agents[std::distance(role_of_.begin(),

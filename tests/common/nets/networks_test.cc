@@ -76,6 +76,12 @@ TEST(ActorTest, InitFollowsTheReference) {
   EXPECT_TRUE(torch::allclose(wwt, 1e-4 * torch::eye(2), 1e-7, 1e-7));
   EXPECT_EQ(actor->outputs[0]->as<torch::nn::Linear>()->bias.abs().sum().item<float>(), 0.0f);
   EXPECT_EQ(actor->log_stds[0].abs().sum().item<float>(), 0.0f);
+  // log_std_init sets the starting spread: entropy of N(., e^-0.5) per dimension
+  Actor narrow(5, heads, MlpConfig{}, -0.5);
+  EXPECT_TRUE(torch::equal(narrow->log_stds[0], torch::full({2}, -0.5f)));
+  const double per_dim = 0.5 + 0.5 * std::log(2 * M_PI) - 0.5;
+  EXPECT_NEAR(narrow->Evaluate(torch::zeros({1, 5}), torch::zeros({1, 2})).entropy[0].item<double>(), 2 * per_dim,
+              1e-5);
 }
 
 TEST(PolicyBankTest, WeightsBlobRoundTripsAndRejectsGarbage) {
