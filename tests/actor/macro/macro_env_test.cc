@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <random>
@@ -360,6 +363,76 @@ TEST(MacroConfigTest, OverridesAreParsedAndBadValuesNamed) {
   EXPECT_THROW(ApplyMacroOverrides(bad_gamma, c), std::invalid_argument);
   common::KeyValues bad_steps = {{"max_macro_steps", "0"}};
   EXPECT_THROW(ApplyMacroOverrides(bad_steps, c), std::invalid_argument);
+}
+
+// A scripted planner through the macro-action interface: each agent heads for its landmark of
+// the cheapest assignment (sum of distances, all 3! tried). It measures what the action space
+// allows (learning aside); it must come near the issue's oracle on the upstream anchors.
+double PlannerTeamReturn(const MacroConfig& config, int episodes) {
+  MacroEnv e("simple_spread", Params("simple_spread"), config, 7);
+  common::TransitionBatch batch;
+  std::vector<int> assigned(3, 0);
+  std::vector<std::array<double, 2>> landmarks(3);
+  double sum = 0.0;
+  int done = 0;
+  bool fresh = true;
+  while (done < episodes) {
+    if (fresh) {  // every agent decides at an episode's start: read the landmarks, assign
+      const std::span<const float> o = e.observation(0);
+      for (int j = 0; j < 3; ++j) landmarks[j] = {o[2] + o[4 + 2 * j], o[3] + o[5 + 2 * j]};
+      std::vector<int> perm = {0, 1, 2}, best = perm;
+      double best_cost = 1e300;
+      do {
+        double c = 0.0;
+        for (int i = 0; i < 3; ++i) {
+          const std::span<const float> oi = e.observation(i);
+          c += std::hypot(landmarks[perm[i]][0] - oi[2], landmarks[perm[i]][1] - oi[3]);
+        }
+        if (c < best_cost) best_cost = c, best = perm;
+      } while (std::next_permutation(perm.begin(), perm.end()));
+      assigned = best;
+      fresh = false;
+    }
+    for (int i : e.deciding()) {
+      const std::span<const float> o = e.observation(i);
+      const auto& l = landmarks[assigned[i]];
+      std::vector<float> a(2);
+      for (int d = 0; d < 2; ++d) {
+        a[d] = config.waypoint_mapping == WaypointMapping::kRelative
+                   ? static_cast<float>((l[d] - o[2 + d]) / config.waypoint_radius)
+                   : static_cast<float>(l[d] / config.waypoint_scale);
+      }
+      e.SetAction(i, a);
+    }
+    batch.Clear();
+    if (e.Advance(batch).episode_ended) {
+      sum += e.last_episode().team_return;
+      ++done;
+      fresh = true;
+    }
+  }
+  return sum / episodes;
+}
+
+TEST(MacroEnvTest, AScriptedPlannerThroughMacroActionsNearlyReachesTheOracle) {
+  const double random = -52.39, oracle = -13.23;  // issue 8 anchors (upstream Python MPE)
+  for (const char* controller : {"axis_alternating", "pd_continuous"}) {
+    for (const char* mapping : {"absolute", "relative"}) {
+      for (const char* steps : {"5", "10"}) {
+        MacroConfig c;
+        common::KeyValues kv = {{"controller", controller}, {"waypoint_mapping", mapping}, {"max_macro_steps", steps}};
+        ApplyMacroOverrides(kv, c);
+        const double r = PlannerTeamReturn(c, 200);
+        const double score = (r - random) / (oracle - random);
+        std::printf("planner %s %s max_macro_steps %s: team return %.2f, normalized %.3f\n", controller, mapping, steps,
+                    r, score);
+        // straight PD steering to absolute waypoints matches the planner oracle; the others lose
+        // time to one-axis-at-a-time paths or to waypoints capped at waypoint_radius away
+        const bool straight = std::string(controller) == "pd_continuous" && std::string(mapping) == "absolute";
+        EXPECT_GT(score, straight ? 0.95 : 0.8) << controller << " " << mapping << " " << steps;
+      }
+    }
+  }
 }
 
 }  // namespace
