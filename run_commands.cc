@@ -437,8 +437,17 @@ int RunEval(const EvalFlags& f) {
   }
   if (tty) std::fprintf(stderr, "\n");
   std::vector<double> ret, train_ret, team, cost, coll, len, macros;
+  // per team (good / adversary): the mean over its agents of the upstream rewards
+  std::map<std::string, std::vector<double>> by_team;
   for (const auto& ep : eps) {
     const auto& s = ep.stats;
+    std::map<std::string, std::pair<double, int>> sums;
+    for (size_t i = 0; i < s.env_returns.size(); ++i) {
+      auto& [sum, count] = sums[task.agents[i].team];
+      sum += s.env_returns[i];
+      ++count;
+    }
+    for (const auto& [name, sc] : sums) by_team[name].push_back(sc.first / sc.second);
     double r = 0, tr = 0, c = 0, m = 0;
     for (size_t i = 0; i < s.returns.size(); ++i) {
       r += s.env_returns[i];
@@ -476,6 +485,10 @@ int RunEval(const EvalFlags& f) {
   put("collisions", coll);
   put("length", len);
   put("macro_actions", macros);
+  for (const auto& [name, v] : by_team) {
+    const auto [m, sd] = MeanStd(v);
+    j["team_returns"][name] = {{"mean", m}, {"std", sd}};
+  }
   if (f.json) {
     std::printf("%s\n", j.dump().c_str());
   } else {
@@ -485,6 +498,9 @@ int RunEval(const EvalFlags& f) {
     for (const char* k : {"return", "train_return", "team_return", "cost", "collisions", "length", "macro_actions"}) {
       std::printf("  %-14s %10.4f +- %.4f\n", k, j[std::string(k) + "_mean"].get<double>(),
                   j[std::string(k) + "_std"].get<double>());
+    }
+    for (const auto& [name, v] : j["team_returns"].items()) {
+      std::printf("  return of team %-8s %.4f +- %.4f\n", name.c_str(), v["mean"].get<double>(), v["std"].get<double>());
     }
   }
   return 0;

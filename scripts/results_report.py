@@ -84,6 +84,8 @@ def main():
             "collisions": mean_std([s["eval"].get("collisions_mean", float("nan")) for s in seeds])[0],
             "macro": mean_std([s["eval"].get("macro_actions_mean", float("nan")) for s in seeds])[0],
             "rate": mean_std([float(s["last"]["env_steps"]) / max(1e-9, float(s["last"]["wall_s"])) for s in seeds])[0],
+            "teams": {t: mean_std([s["eval"]["team_returns"][t]["mean"] for s in seeds if t in s["eval"].get("team_returns", {})])[0]
+                      for t in seeds[0]["eval"].get("team_returns", {})},
             "score": None, "reach07": None, "cost_limit": kv.get("cost_limit", "none"),
             "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
         }
@@ -112,13 +114,14 @@ def main():
         "R_random) with the anchors of issue 8: simple_spread N=3 team distance return random -52.39, "
         "oracle -13.23; simple agent return random -38.75, oracle -7.07.",
         "",
-        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %.2f | %.1f | %.0f | %s |" % (
+        teams = ", ".join("%s %.2f" % (t, v) for t, v in sorted(r["teams"].items())) if len(r["teams"]) > 1 else ""
+        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %.2f | %.1f | %.0f | %s |" % (
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
-            "%.3f" % r["score"] if r["score"] is not None else "", r["collisions"], r["macro"], r["rate"],
+            "%.3f" % r["score"] if r["score"] is not None else "", teams, r["collisions"], r["macro"], r["rate"],
             fmt_reach(r["reach07"])))
     # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
     trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None

@@ -233,6 +233,9 @@ TEST(RuntimeTest, TrainRunsLearnerAndTwoWorkerProcessesOverLoopbackTcp) {
                         "return_std"}) {
     EXPECT_TRUE(ev.contains(k)) << k;
   }
+  // one team (every agent cooperates): its return is the mean over all agents
+  ASSERT_EQ(ev.at("team_returns").size(), 1u) << ev.dump();
+  EXPECT_NEAR(ev.at("team_returns").at("good").at("mean").get<double>(), ev.at("return_mean").get<double>(), 1e-9);
   fs::remove_all(run);
 }
 
