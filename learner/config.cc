@@ -23,6 +23,7 @@ void PpoConfig::Validate() const {
   if (!(adam_eps > 0)) bad("adam_eps must be > 0");
   if (ppo_epochs < 1) bad("ppo_epochs must be >= 1");
   if (num_minibatches < 1) bad("num_minibatches must be >= 1");
+  if (!(target_kl >= 0)) bad("target_kl must be >= 0 (0: off)");
   if (!(clip > 0 && clip < 1)) bad("clip must be in (0, 1)");
   if (!(entropy_coef >= 0)) bad("entropy_coef must be >= 0");
   if (!(value_loss_coef > 0)) bad("value_loss_coef must be > 0");
@@ -49,7 +50,7 @@ void LearnerConfig::Validate() const {
 
 const std::vector<std::string>& LearnerKeys() {
   static const std::vector<std::string> kKeys = {
-      "lr", "critic_lr", "adam_eps", "ppo_epochs", "num_minibatches", "clip", "entropy_coef",
+      "lr", "critic_lr", "adam_eps", "ppo_epochs", "num_minibatches", "target_kl", "clip", "entropy_coef",
       "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
       "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
@@ -73,6 +74,7 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "adam_eps") p.adam_eps = ParseDouble(k, v, 1e-20, 1.0);
     else if (k == "ppo_epochs") p.ppo_epochs = static_cast<int>(ParseInt(k, v, 1, 1000));
     else if (k == "num_minibatches") p.num_minibatches = static_cast<int>(ParseInt(k, v, 1, 100000));
+    else if (k == "target_kl") p.target_kl = ParseDouble(k, v, 0.0, 100.0);
     else if (k == "clip") p.clip = ParseDouble(k, v, 1e-6, 0.999999);
     else if (k == "entropy_coef") p.entropy_coef = ParseDouble(k, v, 0.0, 100.0);
     else if (k == "value_loss_coef") p.value_loss_coef = ParseDouble(k, v, 1e-9, 1000.0);
@@ -120,7 +122,8 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
   return {
       {"lr", Num(p.lr)}, {"critic_lr", Num(p.critic_lr)}, {"adam_eps", Num(p.adam_eps)},
       {"ppo_epochs", std::to_string(p.ppo_epochs)},
-      {"num_minibatches", std::to_string(p.num_minibatches)}, {"clip", Num(p.clip)},
+      {"num_minibatches", std::to_string(p.num_minibatches)}, {"target_kl", Num(p.target_kl)},
+      {"clip", Num(p.clip)},
       {"entropy_coef", Num(p.entropy_coef)}, {"value_loss_coef", Num(p.value_loss_coef)},
       {"use_huber", b(p.use_huber)}, {"huber_delta", Num(p.huber_delta)},
       {"clip_value_loss", b(p.clip_value_loss)}, {"max_grad_norm", Num(p.max_grad_norm)},

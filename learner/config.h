@@ -17,6 +17,8 @@ struct PpoConfig {
   double adam_eps = 1e-5;         // Adam epsilon, > 0
   int ppo_epochs = 10;            // passes over each batch, >= 1
   int num_minibatches = 1;        // minibatches per pass, >= 1
+  double target_kl = 0.0;         // > 0: stop an update's epochs once an epoch's mean approx KL
+                                  // exceeds it (0: always run ppo_epochs)
   double clip = 0.2;              // PPO ratio clip, in (0, 1)
   double entropy_coef = 0.01;     // entropy bonus weight, >= 0
   double value_loss_coef = 1.0;   // value loss weight, > 0
@@ -61,7 +63,7 @@ struct LearnerConfig {
   void Validate() const;
 };
 
-// Applies the learner keys of `kv` (lr, critic_lr, adam_eps, ppo_epochs, num_minibatches, clip,
+// Applies the learner keys of `kv` (lr, critic_lr, adam_eps, ppo_epochs, num_minibatches, target_kl, clip,
 // entropy_coef, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
 // critic_per_agent, cost_limit, lagrange_lr, lagrange_init, hidden, layers, activation,

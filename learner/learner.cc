@@ -350,6 +350,9 @@ UpdateStats Learner::Update() {
   double sum_pl = 0, sum_vl = 0, sum_cvl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
   int n_terms = 0, n_vterms = 0;
   for (int epoch = 0; epoch < ppo.ppo_epochs; ++epoch) {
+    const double kl_before = sum_kl;
+    const int terms_before = n_terms;
+    ++st.epochs;
     std::vector<torch::Tensor> a_perm(n_roles), c_perm(n_critics);
     for (int r = 0; r < n_roles; ++r) {
       if (a_in[r].defined()) a_perm[r] = torch::randperm(a_in[r].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
@@ -401,6 +404,11 @@ UpdateStats Learner::Update() {
         }
         ++n_vterms;
       }
+    }
+    // early stop: this epoch moved the policy further than target_kl from the behaviour policy
+    if (ppo.target_kl > 0 && n_terms > terms_before &&
+        (sum_kl - kl_before) / (n_terms - terms_before) > ppo.target_kl) {
+      break;
     }
   }
   st.policy_loss = n_terms ? sum_pl / n_terms : 0.0;

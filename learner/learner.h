@@ -23,6 +23,7 @@ struct UpdateStats {
   int64_t update = 0;            // updates done, this one included
   int64_t version = 0;           // policy version after the update
   double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+  int epochs = 0;                // PPO epochs run (fewer than ppo_epochs when target_kl stopped it)
   double explained_variance = 0;
   double cost_value_loss = 0;      // cost critics' loss (0 unless cost_limit is set)
   double episode_cost = 0;         // mean over the batch's episodes of half the summed agent

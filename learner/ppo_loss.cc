@@ -9,7 +9,10 @@ PolicyLossTerms PolicyLoss(const torch::Tensor& new_log_prob, const torch::Tenso
   const torch::Tensor surr2 = torch::clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages;
   PolicyLossTerms t;
   t.loss = -torch::min(surr1, surr2).mean();
-  t.approx_kl = (old_log_prob - new_log_prob).mean().detach();
+  // k3 estimator of KL(old || new): (r - 1) - log r, never negative (Schulman, "Approximating
+  // KL divergence", 2020); the plain mean(old - new) can be negative on a sample
+  const torch::Tensor log_ratio = (new_log_prob - old_log_prob).detach();
+  t.approx_kl = ((torch::exp(log_ratio) - 1.0) - log_ratio).mean();
   t.clip_fraction = ((ratio - 1.0).abs() > clip).to(torch::kFloat32).mean().detach();
   return t;
 }

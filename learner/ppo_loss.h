@@ -9,7 +9,7 @@ namespace macmappo::learner {
 // Clipped surrogate policy loss and its diagnostics. Inputs are [B].
 struct PolicyLossTerms {
   torch::Tensor loss;           // -mean(min(ratio A, clip(ratio, 1 - eps, 1 + eps) A))
-  torch::Tensor approx_kl;      // mean(old_log_prob - new_log_prob)
+  torch::Tensor approx_kl;      // mean((ratio - 1) - log ratio), the k3 estimator, >= 0
   torch::Tensor clip_fraction;  // fraction of |ratio - 1| > eps
 };
 

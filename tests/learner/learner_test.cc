@@ -27,7 +27,8 @@ TEST(PpoLossTest, ClippedSurrogateByHand) {
   const PolicyLossTerms t = PolicyLoss(new_lp, old_lp, adv, 0.2);
   // min(1.6487*2, 1.2*2) = 2.4; min(0.6065*-1, 0.8*-1) = -0.8; loss = -(2.4 - 0.8)/2
   EXPECT_NEAR(t.loss.item<double>(), -0.8, kTol);
-  EXPECT_NEAR(t.approx_kl.item<double>(), 0.0, kTol);
+  // k3: ((e^0.5 - 1) - 0.5 + (e^-0.5 - 1) + 0.5) / 2 = (e^0.5 + e^-0.5 - 2) / 2
+  EXPECT_NEAR(t.approx_kl.item<double>(), (std::exp(0.5) + std::exp(-0.5) - 2.0) / 2.0, kTol);
   EXPECT_NEAR(t.clip_fraction.item<double>(), 1.0, kTol);
 }
 
@@ -265,6 +266,23 @@ LearnerConfig BanditConfig(double cost_limit) {
   lc.ppo.entropy_coef = 0.0;
   lc.seed = 11;
   return lc;
+}
+
+TEST(LearnerTest, TargetKlStopsTheEpochsOnceThePolicyHasMovedThatFar) {
+  CostBandit bandit;
+  LearnerConfig lc = BanditConfig(-1.0);
+  lc.ppo.ppo_epochs = 6;
+  Learner all(bandit.task, lc);
+  CostBandit::Collect(all, 256);
+  EXPECT_EQ(all.Update().epochs, 6) << "target_kl 0 is off";
+  // one minibatch: epoch 1 runs on the behaviour policy itself (KL exactly 0), epoch 2 sees the
+  // moved policy, whose KL exceeds any tiny target, so it is the last
+  lc.ppo.target_kl = 1e-12;
+  Learner stopped(bandit.task, lc);
+  CostBandit::Collect(stopped, 256);
+  const UpdateStats st = stopped.Update();
+  EXPECT_EQ(st.epochs, 2);
+  EXPECT_GT(st.approx_kl, 0.0);
 }
 
 TEST(LagrangianTest, TheMultiplierFollowsTheMeasuredCostAndStaysNonNegative) {
