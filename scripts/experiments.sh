@@ -26,7 +26,7 @@ while [ $# -gt 0 ]; do
     *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --workers W, --scale F)" >&2; exit 2 ;;
   esac
 done
-bin=build/bin/macmappo
+bin="${MACMAPPO_BIN:-build/bin/macmappo}"  # MACMAPPO_BIN: a copy, so rebuilding does not disturb a sweep
 [ -x "$bin" ] || bash scripts/build.sh
 
 # name | config | env-step budget | extra overrides

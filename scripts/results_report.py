@@ -10,6 +10,8 @@ import glob
 import json
 import math
 import os
+import re
+import subprocess
 import sys
 
 # anchors of issue 8 (upstream Python MPE, 2,000 episodes each, max_cycles 25)
@@ -35,6 +37,19 @@ def read_kv(path):
                 k, v = line.split("=", 1)
                 kv[k] = v
     return kv
+
+
+def random_return(scenario):
+    """Mean return over agents of a uniformly random primitive policy on our env, 2,000 episodes
+    (`macmappo rollout --policy random --mode primitive`), as a floor for scenarios without anchors."""
+    binary = os.environ.get("MACMAPPO_BIN", "build/bin/macmappo")
+    try:
+        out = subprocess.run([binary, "rollout", "--scenario", scenario, "--mode", "primitive", "--policy", "random",
+                              "--episodes", "2000", "--seed", "12345"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return float("nan")
+    vals = [float(m.group(1)) for m in re.finditer(r"return (-?[0-9.]+) \(mean over agents\)", out)]
+    return sum(vals) / len(vals) if vals else float("nan")
 
 
 def first_reach(metrics_path, column, anchor, level):
@@ -114,14 +129,20 @@ def main():
         "R_random) with the anchors of issue 8: simple_spread N=3 team distance return random -52.39, "
         "oracle -13.23; simple agent return random -38.75, oracle -7.07.",
         "",
+        "Scenarios without anchors show, in place of the normalized score, the mean return over agents of a "
+        "uniformly random primitive policy on the same env (2,000 episodes, `macmappo rollout --policy random "
+        "--mode primitive`) as \"random R\". Adversarial scenarios train one policy per team at once; their "
+        "return per team is the mean over the team's agents (upstream rewards).",
+        "",
         "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    randoms = {}
     for r in rows:
         teams = ", ".join("%s %.2f" % (t, v) for t, v in sorted(r["teams"].items())) if len(r["teams"]) > 1 else ""
         lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %.2f | %.1f | %.0f | %s |" % (
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
-            "%.3f" % r["score"] if r["score"] is not None else "", teams, r["collisions"], r["macro"], r["rate"],
+            "%.3f" % r["score"] if r["score"] is not None else "random R %.2f" % randoms.setdefault(r["scenario"], random_return(r["scenario"])), teams, r["collisions"], r["macro"], r["rate"],
             fmt_reach(r["reach07"])))
     # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
     trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None
