@@ -147,22 +147,23 @@ def main():
     # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
     trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None
              and r["name"].startswith("spread_macro")]
+    cost_lines = []
     if any(r["cost_limit"] != "none" for r in trade):
         trade.sort(key=lambda r: float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"]))
-        lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
+        cost_lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
                   "`cost_limit` = allowed collisions per episode; collisions and score from the same 100 "
                   "deterministic evaluation episodes per seed; lambda = the Lagrange multiplier at the last update.",
                   "", "| experiment | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
                   "|---|---|---|---|---|---|"]
         for r in trade:
-            lines.append("| %s | %s | %d | %.2f | %.3f | %.3f |" % (r["name"], r["cost_limit"], r["seeds"], r["collisions"],
+            cost_lines.append("| %s | %s | %d | %.2f | %.3f | %.3f |" % (r["name"], r["cost_limit"], r["seeds"], r["collisions"],
                                                                 r["score"], r["lagrange"]))
         dat = os.path.join(img, "results_tradeoff.dat")
         with open(dat, "w") as f:
             for r in trade:
                 f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
         png = os.path.join(img, "results_spread_cost_tradeoff.png")
-        script = ("set terminal pngcairo size 800,500; set output '%s'; set title 'simple_spread macro: score vs "
+        script = ("set terminal pngcairo noenhanced size 800,500; set output '%s'; set title 'simple_spread macro: score vs "
                   "collisions over cost_limit (labels)'; set xlabel 'collisions / episode (eval)'; set ylabel "
                   "'normalized score (eval)'; set grid; plot '%s' using 1:2 with linespoints pt 7 notitle, "
                   "'' using 1:2:3 with labels offset 1,1 notitle" % (png, dat))
@@ -172,6 +173,7 @@ def main():
     lines += ["", "Plots (mean and band over seeds, against env steps):", ""]
     for f in sorted(glob.glob(os.path.join(img, "results_*.png"))):
         lines.append("![%s](%s)" % (os.path.basename(f)[:-4], os.path.relpath(f, os.path.dirname(out_md))))
+    lines += cost_lines
     lines += ["", "## Hyperparameters (resolved, seed 1 of each experiment)", ""]
     for name, kv in configs.items():
         lines.append("<details><summary>%s</summary>" % name)
