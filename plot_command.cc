@@ -73,6 +73,16 @@ common::KeyValues GroupKey(const fs::path& run) {
   return kv;
 }
 
+// True when every setting both runs name has the same value: a key one config.txt lacks (written
+// by an older binary that did not know it) does not split an experiment's seeds.
+bool SameSettings(const common::KeyValues& a, const common::KeyValues& b) {
+  for (const auto& [k, v] : a) {
+    const auto it = b.find(k);
+    if (it != b.end() && it->second != v) return false;
+  }
+  return true;
+}
+
 double Interp(const Curve& c, double x) {
   if (x <= c.x.front()) return c.y.front();
   for (size_t i = 1; i < c.x.size(); ++i) {
@@ -94,7 +104,7 @@ int RunPlot(const PlotFlags& f) {
     const common::KeyValues key = GroupKey(r);
     Curve c = ReadCurve(r, f.x, f.metric);
     if (c.x.empty()) throw std::invalid_argument(r + ": no rows with " + f.metric);
-    auto it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.first == key; });
+    auto it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return SameSettings(g.first, key); });
     if (it == groups.end()) groups.push_back({key, {std::move(c)}});
     else it->second.push_back(std::move(c));
   }
@@ -106,7 +116,7 @@ int RunPlot(const PlotFlags& f) {
       bool differs = false;
       for (const auto& h : groups) {
         const auto it = h.first.find(k);
-        differs = differs || it == h.first.end() || it->second != v;
+        differs = differs || (it != h.first.end() && it->second != v);
       }
       if (differs && k != "env_steps" && k != "updates") label += (label.empty() ? "" : " ") + k + "=" + v;
     }

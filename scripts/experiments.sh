@@ -77,7 +77,8 @@ PLOTS=(
   "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
   "reference|reference_macro reference_primitive|eval_team_return team_return macro_actions_per_episode"
   "simple|simple_macro simple_primitive|eval_return train_return"
-  "spread_cost|spread_macro spread_macro_cost0.5|eval_team_return collisions lagrange_multiplier"
+  "spread_cost|spread_macro spread_macro_cost0.5|eval_team_return collisions"
+  "spread_lagrange|spread_macro_cost0.5|lagrange_multiplier episode_cost"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

@@ -13,9 +13,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-void FakeRun(const fs::path& dir, const std::string& mode, int seed, double slope) {
+void FakeRun(const fs::path& dir, const std::string& mode, int seed, double slope, const std::string& extra = "") {
   fs::create_directories(dir);
-  std::ofstream(dir / "config.txt") << "scenario=simple_spread\nmode=" << mode << "\nseed=" << seed << "\n";
+  std::ofstream(dir / "config.txt") << "scenario=simple_spread\nmode=" << mode << "\nseed=" << seed << "\n" << extra;
   std::ofstream m(dir / "metrics.csv");
   m << "update,env_steps,train_return,eval_return\n";
   for (int u = 1; u <= 20; ++u) {
@@ -30,11 +30,13 @@ TEST(PlotCommandTest, DrawsOneBandPerConfigIntoAPng) {
   FakeRun(dir / "m1", "macro", 1, 2.0);
   FakeRun(dir / "m2", "macro", 2, 2.0);
   FakeRun(dir / "p1", "primitive", 1, 0.5);
+  // a newer binary's config.txt names a setting the older ones lack: still the same experiment
+  FakeRun(dir / "m3", "macro", 3, 2.0, "cost_limit=none\n");
   const fs::path out = dir / "curves.png";
   const auto r = testing::RunCli("plot " + (dir / "m1").string() + " " + (dir / "m2").string() + " " +
-                                 (dir / "p1").string() + " --out " + out.string());
+                                 (dir / "p1").string() + " " + (dir / "m3").string() + " --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("2 curves from 3 runs"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("2 curves from 4 runs"), std::string::npos) << r.output;
   std::ifstream png(out, std::ios::binary);
   char sig[8] = {};
   png.read(sig, 8);
