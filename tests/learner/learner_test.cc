@@ -78,6 +78,21 @@ Trained TrainSome(int updates, uint64_t seed, double cost_limit = -1.0) {
   return t;
 }
 
+// Feeds `a`'s next batch (from a's worker) to both learners and updates both.
+std::pair<UpdateStats, UpdateStats> UpdateBothOnTheSameData(Trained& a, Learner& b) {
+  std::vector<actor::FinishedEpisode> eps;
+  while (!a.learner->ReadyToUpdate()) {
+    eps.clear();
+    a.worker->Step(eps);
+    for (const auto& e : eps) {
+      a.learner->AddEpisode(e.transitions, e.stats.length);
+      b.AddEpisode(e.transitions, e.stats.length);
+    }
+  }
+  const UpdateStats sa = a.learner->Update();
+  return {sa, b.Update()};
+}
+
 TEST(CheckpointTest, RoundTripRestoresParametersOptimizerStateAndCounters) {
   const fs::path dir = fs::temp_directory_path() / ("ckpt_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -96,17 +111,7 @@ TEST(CheckpointTest, RoundTripRestoresParametersOptimizerStateAndCounters) {
   EXPECT_EQ(b.learner->ExportWeights().params, a.learner->ExportWeights().params);
 
   // identical state: the same next update on the same data gives identical weights
-  std::vector<actor::FinishedEpisode> eps;
-  while (!a.learner->ReadyToUpdate()) {
-    eps.clear();
-    a.worker->Step(eps);
-    for (const auto& e : eps) {
-      a.learner->AddEpisode(e.transitions, e.stats.length);
-      b.learner->AddEpisode(e.transitions, e.stats.length);
-    }
-  }
-  const UpdateStats sa = a.learner->Update();
-  const UpdateStats sb = b.learner->Update();
+  const auto [sa, sb] = UpdateBothOnTheSameData(a, *b.learner);
   EXPECT_EQ(sa.policy_loss, sb.policy_loss);
   EXPECT_EQ(sa.value_loss, sb.value_loss);
   EXPECT_EQ(b.learner->ExportWeights().params, a.learner->ExportWeights().params)
@@ -124,17 +129,7 @@ TEST(CheckpointTest, ConstrainedLearnersRestoreCostCriticsAndTheMultiplier) {
   Trained b = TrainSome(1, 77, 0.1);
   b.learner->LoadFrom(path);
   EXPECT_EQ(b.learner->lagrange_multiplier(), a.learner->lagrange_multiplier());
-  std::vector<actor::FinishedEpisode> eps;
-  while (!a.learner->ReadyToUpdate()) {
-    eps.clear();
-    a.worker->Step(eps);
-    for (const auto& e : eps) {
-      a.learner->AddEpisode(e.transitions, e.stats.length);
-      b.learner->AddEpisode(e.transitions, e.stats.length);
-    }
-  }
-  const UpdateStats sa = a.learner->Update();
-  const UpdateStats sb = b.learner->Update();
+  const auto [sa, sb] = UpdateBothOnTheSameData(a, *b.learner);
   EXPECT_EQ(sa.cost_value_loss, sb.cost_value_loss) << "cost critics, their optimizers and ValueNorms";
   EXPECT_EQ(b.learner->ExportWeights().params, a.learner->ExportWeights().params);
   // an unconstrained checkpoint has no cost critics to resume a constrained learner from
