@@ -109,17 +109,23 @@ int RunPlot(const PlotFlags& f) {
     else it->second.push_back(std::move(c));
   }
   // labels: the settings that differ between groups (or scenario and mode)
+  // (scenario, mode and cost_limit first; long labels cut, so the key stays on the canvas)
   std::vector<std::string> labels;
   for (const auto& g : groups) {
-    std::string label;
+    std::string first, rest;
     for (const auto& [k, v] : g.first) {
       bool differs = false;
       for (const auto& h : groups) {
         const auto it = h.first.find(k);
         differs = differs || (it != h.first.end() && it->second != v);
       }
-      if (differs && k != "env_steps" && k != "updates") label += (label.empty() ? "" : " ") + k + "=" + v;
+      if (!differs || k == "env_steps" || k == "updates") continue;
+      std::string& part = (k == "scenario" || k == "mode" || k == "cost_limit") ? first : rest;
+      part += (part.empty() ? "" : " ") + k + "=" + v;
     }
+    std::string label = first + (first.empty() || rest.empty() ? "" : " ") + rest;
+    constexpr size_t kMaxLabel = 90;
+    if (label.size() > kMaxLabel) label = label.substr(0, kMaxLabel) + " ...";
     if (label.empty()) {
       const auto s = g.first.find("scenario"), m = g.first.find("mode");
       label = (s != g.first.end() ? s->second : "run") + " " + (m != g.first.end() ? m->second : "");
@@ -132,7 +138,7 @@ int RunPlot(const PlotFlags& f) {
   std::ostringstream script;
   script << "set terminal pngcairo size 1000,600 noenhanced font 'sans,11'\n"
          << "set output '" << f.out << "'\n"
-         << "set datafile separator ','\nset key left top\nset grid\n"
+         << "set datafile separator ','\nset key left top Left reverse\nset grid\n"
          << "set xlabel '" << f.x << "'\nset ylabel '" << f.metric << "'\n"
          << "set title '" << (f.title.empty() ? f.metric : f.title) << "'\nplot ";
   for (size_t g = 0; g < groups.size(); ++g) {
