@@ -22,7 +22,8 @@ const std::vector<std::string>& MacroKeys() {
   static const std::vector<std::string> kKeys = {
       "mode",          "controller",      "waypoint_mapping", "waypoint_scale", "waypoint_radius",
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
-      "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd"};
+      "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd",
+      "observe_waypoints", "observe_time"};
   return kKeys;
 }
 
@@ -47,7 +48,9 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"collision_in_reward", b(c.collision_in_reward)},
           {"reward_source", c.reward_source == RewardSource::kOwn ? "own" : "team"},
           {"pd_kp", num(c.pd_kp)},
-          {"pd_kd", num(c.pd_kd)}};
+          {"pd_kd", num(c.pd_kd)},
+          {"observe_waypoints", b(c.observe_waypoints)},
+          {"observe_time", b(c.observe_time)}};
 }
 
 double MacroConfig::EffectiveAxisTolerance() const {
@@ -65,6 +68,9 @@ void MacroConfig::Validate() const {
   if (!(gamma >= 0.0 && gamma <= 1.0)) bad("gamma must be in [0, 1]");
   if (!(pd_kp > 0.0 && std::isfinite(pd_kp))) bad("pd_kp must be > 0");
   if (!(pd_kd >= 0.0 && std::isfinite(pd_kd))) bad("pd_kd must be >= 0");
+  if (observe_waypoints && primitive) {
+    bad("observe_waypoints=true needs mode=macro (primitive agents have no waypoints)");
+  }
 }
 
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
@@ -112,6 +118,10 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
       c.pd_kp = ParseDouble(k, v, 1e-9, 1e6);
     } else if (k == "pd_kd") {
       c.pd_kd = ParseDouble(k, v, 0.0, 1e6);
+    } else if (k == "observe_waypoints") {
+      c.observe_waypoints = ParseBool(k, v);
+    } else if (k == "observe_time") {
+      c.observe_time = ParseBool(k, v);
     } else {
       used = false;
     }

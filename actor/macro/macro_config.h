@@ -40,6 +40,12 @@ struct MacroConfig {
   RewardSource reward_source = RewardSource::kOwn;
   double pd_kp = 3.0;             // pd_continuous proportional gain [action / world unit], > 0
   double pd_kd = 1.0;             // pd_continuous derivative gain [action / (world unit / s)], >= 0
+  // Observation extras, appended to every agent's env observation (and so to the state):
+  // observe_waypoints (macro only): per other moving agent (world order) [running, dx, dy,
+  //   steps left / max_macro_steps], where (dx, dy) = its current waypoint - own position; all 0
+  //   while that agent decides. observe_time: [steps left in the episode / max_cycles].
+  bool observe_waypoints = false;
+  bool observe_time = false;
 
   // Throws std::invalid_argument naming the first bad field and what is allowed.
   void Validate() const;
@@ -49,7 +55,8 @@ struct MacroConfig {
 
 // Applies the macro keys of `kv` (mode, controller, waypoint_mapping, waypoint_scale,
 // waypoint_radius, reach_tolerance, axis_tolerance, max_macro_steps, comm_hold_steps,
-// macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd) to `config` and removes
+// macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd, observe_waypoints,
+// observe_time) to `config` and removes
 // them from `kv`. Throws std::invalid_argument naming the key on a bad value.
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);
 

@@ -11,6 +11,19 @@ using common::ActionHead;
 using common::EndReason;
 using common::HeadKind;
 
+constexpr int kWaypointFeatures = 4;  // running, dx, dy, steps left / max_macro_steps
+
+// Length of the extras MacroConfig appends to agent `agent`'s env observation.
+int ExtraObsDim(const env::EnvSpec& spec, const MacroConfig& config, int agent) {
+  int extra = config.observe_time ? 1 : 0;
+  if (config.observe_waypoints) {
+    for (int j = 0; j < spec.num_agents(); ++j) {
+      if (j != agent && spec.agents[j].moves) extra += kWaypointFeatures;
+    }
+  }
+  return extra;
+}
+
 }  // namespace
 
 // One agent's running macro-action.
@@ -19,7 +32,8 @@ struct MacroEnv::AgentMacro {
   bool moves = false;
   bool speaks = false;
   int comm_dim = 0;
-  int obs_dim = 0, obs_offset = 0, action_dim = 0;
+  int obs_dim = 0, obs_offset = 0, action_dim = 0;  // in the state (extras included)
+  int env_obs_dim = 0, env_obs_offset = 0;           // in the env's joint observation
   AgentDynamics dyn;
   // the current macro-action
   bool deciding = true;      // waiting for SetAction
@@ -53,14 +67,17 @@ common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& confi
   common::TaskSpec t;
   t.scenario = spec.scenario;
   t.mode = config.primitive ? "primitive" : "macro";
-  t.state_dim = spec.total_obs_dim;
-  for (const env::AgentSpec& a : spec.agents) {
+  t.state_dim = 0;
+  for (int i = 0; i < spec.num_agents(); ++i) {
+    const env::AgentSpec& a = spec.agents[i];
     common::AgentTaskSpec s;
     s.name = a.name;
     s.team = a.team;
     s.role = a.role;
-    s.obs_dim = a.obs_dim;
-    s.obs_offset = a.obs_offset;
+    // the env observation, then the extras (observe_waypoints, observe_time)
+    s.obs_dim = a.obs_dim + ExtraObsDim(spec, config, i);
+    s.obs_offset = t.state_dim;
+    t.state_dim += s.obs_dim;
     if (!config.primitive) {
       // macro: waypoint in [-1, 1]^2 and / or one comm value in [-1, 1]
       if (a.moves) s.heads.push_back(ActionHead{HeadKind::kGaussian, 2, "waypoint"});
@@ -101,8 +118,10 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
     m.moves = a.moves;
     m.speaks = a.speaks;
     m.comm_dim = a.comm_dim;
-    m.obs_dim = a.obs_dim;
-    m.obs_offset = a.obs_offset;
+    m.obs_dim = task_.agents[i].obs_dim;
+    m.obs_offset = task_.agents[i].obs_offset;
+    m.env_obs_dim = a.obs_dim;
+    m.env_obs_offset = a.obs_offset;
     m.action_dim = task_.agents[i].action_dim();
     m.dyn.sensitivity = a.sensitivity;
     m.dyn.mass = env_.world().entities[i].mass;
@@ -110,8 +129,8 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
     m.dyn.dt_s = env_.world().dt_s;
     m.dyn.damping = env_.world().damping;
     m.action.assign(m.action_dim, 0.0f);
-    m.start_obs.assign(a.obs_dim, 0.0f);
-    m.start_state.assign(spec.total_obs_dim, 0.0f);
+    m.start_obs.assign(m.obs_dim, 0.0f);
+    m.start_state.assign(task_.state_dim, 0.0f);
     const auto it = std::find(teams.begin(), teams.end(), a.team);
     team_of_[i] = static_cast<int>(it - teams.begin());
     if (it == teams.end()) teams.push_back(a.team);
@@ -119,7 +138,9 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
   team_size_.assign(teams.size(), 0);
   for (int i = 0; i < n; ++i) ++team_size_[team_of_[i]];
   team_sum_.assign(teams.size(), 0.0);
-  joint_.assign(spec.total_obs_dim, 0.0f);
+  joint_.assign(task_.state_dim, 0.0f);
+  extras_ = config_.observe_waypoints || config_.observe_time;
+  if (extras_) env_joint_.assign(spec.total_obs_dim, 0.0f);
   step_rewards_.assign(n, 0.0);
   step_costs_.assign(n, 0.0);
   box_.assign(5 + spec.dim_c, 0.0);
@@ -157,7 +178,40 @@ void MacroEnv::StartEpisode() {
     m.seq = 0;
     deciding_.push_back(i);
   }
-  env_.ObserveAll(joint_.data());
+  Observe();
+}
+
+void MacroEnv::Observe() {
+  if (!extras_) {
+    env_.ObserveAll(joint_.data());
+    return;
+  }
+  env_.ObserveAll(env_joint_.data());
+  const int n = static_cast<int>(agents_.size());
+  const env::WorldState& s = env_.state();
+  const int max_cycles = env_.spec().params.max_cycles;
+  for (int i = 0; i < n; ++i) {
+    const AgentMacro& m = agents_[i];
+    float* out = joint_.data() + m.obs_offset;
+    out = std::copy_n(env_joint_.data() + m.env_obs_offset, m.env_obs_dim, out);
+    if (config_.observe_waypoints) {
+      for (int j = 0; j < n; ++j) {
+        const AgentMacro& o = agents_[j];
+        if (j == i || !o.moves) continue;
+        // running: started and not ended at this decision point
+        const bool running = !o.deciding && !o.ended;
+        *out++ = running ? 1.0f : 0.0f;
+        *out++ = running ? static_cast<float>(o.target.x - s.pos[i].x) : 0.0f;
+        *out++ = running ? static_cast<float>(o.target.y - s.pos[i].y) : 0.0f;
+        *out++ = running ? static_cast<float>(config_.max_macro_steps - o.steps) /
+                               static_cast<float>(config_.max_macro_steps)
+                         : 0.0f;
+      }
+    }
+    if (config_.observe_time) {
+      *out++ = static_cast<float>(max_cycles - env_.steps()) / static_cast<float>(max_cycles);
+    }
+  }
 }
 
 std::span<const float> MacroEnv::observation(int agent) const {
@@ -385,7 +439,7 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
     if (!decide && !episode_done) continue;
 
     // decision point (or episode end): emit what ended, flush the rest at episode end
-    env_.ObserveAll(joint_.data());
+    Observe();
     for (int i = 0; i < n; ++i) {
       AgentMacro& m = agents_[i];
       if (episode_done) {

@@ -121,6 +121,8 @@ class MacroEnv {
   struct AgentMacro;  // per-agent running macro-action
 
   void StartEpisode();
+  // Fills joint_ from the env's observations and the configured extras.
+  void Observe();
   void ApplyPrimitive(int agent);
   void StepRewards();
   void Emit(int agent, common::EndReason reason, bool terminated, bool truncated,
@@ -136,6 +138,8 @@ class MacroEnv {
   std::vector<AgentMacro> agents_;
   std::vector<int> deciding_;
   std::vector<float> joint_;        // [state_dim] at the current decision point
+  bool extras_ = false;             // observe_waypoints or observe_time
+  std::vector<float> env_joint_;    // [env total_obs_dim] scratch when extras_
   std::vector<double> step_rewards_, step_costs_, team_sum_;
   std::vector<int> team_of_, team_size_;
   std::vector<double> box_;         // scratch continuous primitive action

@@ -80,6 +80,7 @@ MacroConfig ConfigFor(const std::string& mode) {
   c.primitive = mode == "primitive" || mode == "primitive_continuous";
   if (mode == "pd") c.controller = ControllerKind::kPdContinuous;
   if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
+  if (mode == "extras") c.observe_waypoints = c.observe_time = true;
   c.gamma = 0.97;
   return c;
 }
@@ -148,7 +149,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "greedy"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "greedy", "extras"}) {
       cases.push_back({s, m});
     }
   }
@@ -189,8 +190,7 @@ INSTANTIATE_TEST_SUITE_P(AllScenarios, MacroScenarioTest, ::testing::ValuesIn(en
                          [](const auto& info) { return info.param; });
 
 // simple_spread with the agents far apart at rest: (0, 0), (0.8, 0.8), (-0.8, -0.8)
-MacroEnv CraftedSpread(bool sync) {
-  MacroConfig c;
+MacroEnv CraftedSpread(bool sync, MacroConfig c = {}) {
   c.sync = sync;
   MacroEnv e("simple_spread", Params("simple_spread"), c, 0);
   env::WorldState s = e.env().state();
@@ -228,6 +228,84 @@ TEST(MacroEnvTest, AsyncAgentsEndAtDifferentStepsOnACraftedState) {
       EXPECT_GT(out[0].duration, 1);
       EXPECT_EQ(out[0].reason, EndReason::kReached);
     }
+  }
+}
+
+TEST(MacroEnvTest, ObservedWaypointsAndTimeFollowTheOtherAgentsMacroActions) {
+  MacroConfig c;
+  c.observe_waypoints = true;
+  c.observe_time = true;
+  MacroEnv e = CraftedSpread(false, c);
+  const env::EnvSpec& spec = e.env().spec();
+  // layout: env observation (18), 2 others x [running, dx, dy, steps left], time left
+  ASSERT_EQ(e.task().state_dim, 3 * 27);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(e.task().agents[i].obs_dim, 27);
+    EXPECT_EQ(e.task().agents[i].obs_offset, 27 * i);
+  }
+  std::vector<float> env_obs(spec.total_obs_dim);
+  const auto check_env_prefix = [&] {
+    e.env().ObserveAll(env_obs.data());
+    for (int i = 0; i < 3; ++i) {
+      const auto o = e.observation(i);
+      ASSERT_EQ(o.size(), 27u);
+      for (int k = 0; k < 18; ++k) EXPECT_EQ(o[k], env_obs[spec.agents[i].obs_offset + k]);
+      // the state is the agents' observations side by side
+      for (int k = 0; k < 27; ++k) EXPECT_EQ(e.state()[27 * i + k], o[k]);
+    }
+  };
+  // episode start: everyone decides, so nobody's waypoint is known; the whole episode is left
+  check_env_prefix();
+  for (int i = 0; i < 3; ++i) {
+    const auto o = e.observation(i);
+    for (int k = 18; k < 26; ++k) EXPECT_EQ(o[k], 0.0f);
+    EXPECT_EQ(o[26], 1.0f);
+  }
+  // agent 0 stays (reached after one step), 1 and 2 cross the arena (absolute waypoints: the
+  // target is the float action widened to double)
+  e.SetAction(0, std::vector<float>{0.0f, 0.0f});
+  e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
+  e.SetAction(2, std::vector<float>{0.8f, -0.8f});
+  common::TransitionBatch out;
+  e.Advance(out);
+  ASSERT_EQ(e.deciding(), std::vector<int>{0});
+  check_env_prefix();
+  const auto& pos = e.env().state().pos;
+  const auto o0 = e.observation(0);
+  const float left = 9.0f / 10.0f;  // one of max_macro_steps = 10 taken
+  EXPECT_EQ(o0[18], 1.0f);
+  EXPECT_EQ(o0[19], static_cast<float>(-0.8f - pos[0].x));
+  EXPECT_EQ(o0[20], static_cast<float>(0.8f - pos[0].y));
+  EXPECT_EQ(o0[21], left);
+  EXPECT_EQ(o0[22], 1.0f);
+  EXPECT_EQ(o0[23], static_cast<float>(0.8f - pos[0].x));
+  EXPECT_EQ(o0[24], static_cast<float>(-0.8f - pos[0].y));
+  EXPECT_EQ(o0[25], left);
+  EXPECT_EQ(o0[26], 24.0f / 25.0f);
+  // agent 1 sees agent 0 deciding (zeros) and agent 2 running
+  const auto o1 = e.observation(1);
+  for (int k = 18; k < 22; ++k) EXPECT_EQ(o1[k], 0.0f);
+  EXPECT_EQ(o1[22], 1.0f);
+  EXPECT_EQ(o1[23], static_cast<float>(0.8f - pos[1].x));
+  // the emitted transition carries the extended observations
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].next_obs, std::vector<float>(o0.begin(), o0.end()));
+  EXPECT_EQ(out[0].obs.size(), 27u);
+  EXPECT_EQ(out[0].obs[26], 1.0f);
+}
+
+TEST(MacroEnvTest, WithoutExtrasTheObservationIsTheEnvs) {
+  MacroEnv e("simple_tag", Params("simple_tag"), MacroConfig{}, 3);
+  const env::EnvSpec& spec = e.env().spec();
+  EXPECT_EQ(e.task().state_dim, spec.total_obs_dim);
+  std::vector<float> env_obs(spec.total_obs_dim);
+  e.env().ObserveAll(env_obs.data());
+  for (int i = 0; i < spec.num_agents(); ++i) {
+    EXPECT_EQ(e.task().agents[i].obs_offset, spec.agents[i].obs_offset);
+    const auto o = e.observation(i);
+    EXPECT_EQ(std::vector<float>(o.begin(), o.end()),
+              std::vector<float>(env_obs.begin() + spec.agents[i].obs_offset,
+                                 env_obs.begin() + spec.agents[i].obs_offset + spec.agents[i].obs_dim));
   }
 }
 
@@ -363,6 +441,19 @@ TEST(MacroConfigTest, OverridesAreParsedAndBadValuesNamed) {
   EXPECT_THROW(ApplyMacroOverrides(bad_gamma, c), std::invalid_argument);
   common::KeyValues bad_steps = {{"max_macro_steps", "0"}};
   EXPECT_THROW(ApplyMacroOverrides(bad_steps, c), std::invalid_argument);
+  common::KeyValues extras = {{"observe_waypoints", "true"}, {"observe_time", "yes"}};
+  MacroConfig x;
+  ApplyMacroOverrides(extras, x);
+  EXPECT_TRUE(x.observe_waypoints);
+  EXPECT_TRUE(x.observe_time);
+  common::KeyValues primitive_waypoints = {{"mode", "primitive"}, {"observe_waypoints", "true"}};
+  try {
+    MacroConfig p;
+    ApplyMacroOverrides(primitive_waypoints, p);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("mode=macro"), std::string::npos);
+  }
 }
 
 // A scripted planner through the macro-action interface: each agent heads for its landmark of
