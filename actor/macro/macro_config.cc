@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
+#include <string>
 
 namespace macmappo::actor::macro {
 
@@ -17,6 +18,34 @@ const char* ControllerName(ControllerKind k) {
   }
   return "?";
 }
+
+const char* ObserveExtraName(ObserveExtra e) {
+  switch (e) {
+    case ObserveExtra::kOff:
+      return "off";
+    case ObserveExtra::kOn:
+      return "on";
+    case ObserveExtra::kCritic:
+      return "critic";
+  }
+  return "?";
+}
+
+namespace {
+
+// off / on / critic; the booleans false / true (0, 1, no, yes) read as off / on.
+ObserveExtra ParseObserveExtra(const std::string& key, const std::string& text) {
+  if (text == "critic") return ObserveExtra::kCritic;
+  if (text == "off" || text == "on") return text == "on" ? ObserveExtra::kOn : ObserveExtra::kOff;
+  try {
+    return common::ParseBool(key, text) ? ObserveExtra::kOn : ObserveExtra::kOff;
+  } catch (const std::invalid_argument&) {
+    throw std::invalid_argument(key + "='" + text +
+                                "' is not allowed (allowed: off, on, critic; false / true mean off / on)");
+  }
+}
+
+}  // namespace
 
 const std::vector<std::string>& MacroKeys() {
   static const std::vector<std::string> kKeys = {
@@ -49,8 +78,8 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"reward_source", c.reward_source == RewardSource::kOwn ? "own" : "team"},
           {"pd_kp", num(c.pd_kp)},
           {"pd_kd", num(c.pd_kd)},
-          {"observe_waypoints", b(c.observe_waypoints)},
-          {"observe_time", b(c.observe_time)}};
+          {"observe_waypoints", ObserveExtraName(c.observe_waypoints)},
+          {"observe_time", ObserveExtraName(c.observe_time)}};
 }
 
 double MacroConfig::EffectiveAxisTolerance() const {
@@ -68,8 +97,9 @@ void MacroConfig::Validate() const {
   if (!(gamma >= 0.0 && gamma <= 1.0)) bad("gamma must be in [0, 1]");
   if (!(pd_kp > 0.0 && std::isfinite(pd_kp))) bad("pd_kp must be > 0");
   if (!(pd_kd >= 0.0 && std::isfinite(pd_kd))) bad("pd_kd must be >= 0");
-  if (observe_waypoints && primitive) {
-    bad("observe_waypoints=true needs mode=macro (primitive agents have no waypoints)");
+  if (observe_waypoints != ObserveExtra::kOff && primitive) {
+    bad(std::string("observe_waypoints=") + ObserveExtraName(observe_waypoints) +
+        " needs mode=macro (primitive agents have no waypoints; allowed with mode=primitive: off)");
   }
 }
 
@@ -119,9 +149,9 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
     } else if (k == "pd_kd") {
       c.pd_kd = ParseDouble(k, v, 0.0, 1e6);
     } else if (k == "observe_waypoints") {
-      c.observe_waypoints = ParseBool(k, v);
+      c.observe_waypoints = ParseObserveExtra(k, v);
     } else if (k == "observe_time") {
-      c.observe_time = ParseBool(k, v);
+      c.observe_time = ParseObserveExtra(k, v);
     } else {
       used = false;
     }

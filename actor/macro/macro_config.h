@@ -17,6 +17,13 @@ enum class WaypointMapping {
   kRelative,  // target = current position + waypoint_radius * a
 };
 
+// Who sees an observation extra (observe_waypoints, observe_time).
+enum class ObserveExtra {
+  kOff,     // nobody (default)
+  kOn,      // appended to the agent's observation, so the actor and the critic (state) see it
+  kCritic,  // appended to the state only: the centralized critics see it, the actors do not
+};
+
 // Whose reward an agent accumulates over its macro-action.
 enum class RewardSource {
   kOwn,   // the agent's own per-step reward
@@ -40,12 +47,12 @@ struct MacroConfig {
   RewardSource reward_source = RewardSource::kOwn;
   double pd_kp = 3.0;             // pd_continuous proportional gain [action / world unit], > 0
   double pd_kd = 1.0;             // pd_continuous derivative gain [action / (world unit / s)], >= 0
-  // Observation extras, appended to every agent's env observation (and so to the state):
+  // Observation extras of each agent (docs/macro.md "Observation extras"):
   // observe_waypoints (macro only): per other moving agent (world order) [running, dx, dy,
   //   steps left / max_macro_steps], where (dx, dy) = its current waypoint - own position; all 0
   //   while that agent decides. observe_time: [steps left in the episode / max_cycles].
-  bool observe_waypoints = false;
-  bool observe_time = false;
+  ObserveExtra observe_waypoints = ObserveExtra::kOff;
+  ObserveExtra observe_time = ObserveExtra::kOff;
 
   // Throws std::invalid_argument naming the first bad field and what is allowed.
   void Validate() const;
@@ -68,5 +75,6 @@ const std::vector<std::string>& MacroKeys();
 
 // Names used by the CLI and configs.
 const char* ControllerName(ControllerKind k);
+const char* ObserveExtraName(ObserveExtra e);  // off, on, critic
 
 }  // namespace macmappo::actor::macro

@@ -13,10 +13,11 @@ using common::HeadKind;
 
 constexpr int kWaypointFeatures = 4;  // running, dx, dy, steps left / max_macro_steps
 
-// Length of the extras MacroConfig appends to agent `agent`'s env observation.
-int ExtraObsDim(const env::EnvSpec& spec, const MacroConfig& config, int agent) {
-  int extra = config.observe_time ? 1 : 0;
-  if (config.observe_waypoints) {
+// Length of the extras agent `agent` gets where `who` says (kOn: its observation, kCritic: the
+// state only).
+int ExtraDim(const env::EnvSpec& spec, const MacroConfig& config, int agent, ObserveExtra who) {
+  int extra = config.observe_time == who ? 1 : 0;
+  if (config.observe_waypoints == who) {
     for (int j = 0; j < spec.num_agents(); ++j) {
       if (j != agent && spec.agents[j].moves) extra += kWaypointFeatures;
     }
@@ -67,6 +68,7 @@ common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& confi
   common::TaskSpec t;
   t.scenario = spec.scenario;
   t.mode = config.primitive ? "primitive" : "macro";
+  // state: the agents' observations side by side, then the critic-only extras in agent order
   t.state_dim = 0;
   for (int i = 0; i < spec.num_agents(); ++i) {
     const env::AgentSpec& a = spec.agents[i];
@@ -74,8 +76,8 @@ common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& confi
     s.name = a.name;
     s.team = a.team;
     s.role = a.role;
-    // the env observation, then the extras (observe_waypoints, observe_time)
-    s.obs_dim = a.obs_dim + ExtraObsDim(spec, config, i);
+    // the env observation, then the extras the actor sees (observe_waypoints, observe_time)
+    s.obs_dim = a.obs_dim + ExtraDim(spec, config, i, ObserveExtra::kOn);
     s.obs_offset = t.state_dim;
     t.state_dim += s.obs_dim;
     if (!config.primitive) {
@@ -91,6 +93,7 @@ common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& confi
     }
     t.agents.push_back(std::move(s));
   }
+  for (int i = 0; i < spec.num_agents(); ++i) t.state_dim += ExtraDim(spec, config, i, ObserveExtra::kCritic);
   return t;
 }
 
@@ -139,7 +142,7 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
   for (int i = 0; i < n; ++i) ++team_size_[team_of_[i]];
   team_sum_.assign(teams.size(), 0.0);
   joint_.assign(task_.state_dim, 0.0f);
-  extras_ = config_.observe_waypoints || config_.observe_time;
+  extras_ = config_.observe_waypoints != ObserveExtra::kOff || config_.observe_time != ObserveExtra::kOff;
   if (extras_) env_joint_.assign(spec.total_obs_dim, 0.0f);
   step_rewards_.assign(n, 0.0);
   step_costs_.assign(n, 0.0);
@@ -188,30 +191,36 @@ void MacroEnv::Observe() {
   }
   env_.ObserveAll(env_joint_.data());
   const int n = static_cast<int>(agents_.size());
-  const env::WorldState& s = env_.state();
-  const int max_cycles = env_.spec().params.max_cycles;
+  float* out = joint_.data();
   for (int i = 0; i < n; ++i) {
     const AgentMacro& m = agents_[i];
-    float* out = joint_.data() + m.obs_offset;
-    out = std::copy_n(env_joint_.data() + m.env_obs_offset, m.env_obs_dim, out);
-    if (config_.observe_waypoints) {
-      for (int j = 0; j < n; ++j) {
-        const AgentMacro& o = agents_[j];
-        if (j == i || !o.moves) continue;
-        // running: started and not ended at this decision point
-        const bool running = !o.deciding && !o.ended;
-        *out++ = running ? 1.0f : 0.0f;
-        *out++ = running ? static_cast<float>(o.target.x - s.pos[i].x) : 0.0f;
-        *out++ = running ? static_cast<float>(o.target.y - s.pos[i].y) : 0.0f;
-        *out++ = running ? static_cast<float>(config_.max_macro_steps - o.steps) /
-                               static_cast<float>(config_.max_macro_steps)
-                         : 0.0f;
-      }
-    }
-    if (config_.observe_time) {
-      *out++ = static_cast<float>(max_cycles - env_.steps()) / static_cast<float>(max_cycles);
+    out = std::copy_n(env_joint_.data() + m.env_obs_offset, m.env_obs_dim, joint_.data() + m.obs_offset);
+    out = WriteExtras(i, ObserveExtra::kOn, out);
+  }
+  for (int i = 0; i < n; ++i) out = WriteExtras(i, ObserveExtra::kCritic, out);
+}
+
+float* MacroEnv::WriteExtras(int i, ObserveExtra who, float* out) const {
+  const env::WorldState& s = env_.state();
+  if (config_.observe_waypoints == who) {
+    for (int j = 0; j < static_cast<int>(agents_.size()); ++j) {
+      const AgentMacro& o = agents_[j];
+      if (j == i || !o.moves) continue;
+      // running: started and not ended at this decision point
+      const bool running = !o.deciding && !o.ended;
+      *out++ = running ? 1.0f : 0.0f;
+      *out++ = running ? static_cast<float>(o.target.x - s.pos[i].x) : 0.0f;
+      *out++ = running ? static_cast<float>(o.target.y - s.pos[i].y) : 0.0f;
+      *out++ = running ? static_cast<float>(config_.max_macro_steps - o.steps) /
+                             static_cast<float>(config_.max_macro_steps)
+                       : 0.0f;
     }
   }
+  if (config_.observe_time == who) {
+    const int max_cycles = env_.spec().params.max_cycles;
+    *out++ = static_cast<float>(max_cycles - env_.steps()) / static_cast<float>(max_cycles);
+  }
+  return out;
 }
 
 std::span<const float> MacroEnv::observation(int agent) const {

@@ -123,6 +123,8 @@ class MacroEnv {
   void StartEpisode();
   // Fills joint_ from the env's observations and the configured extras.
   void Observe();
+  // Writes agent `i`'s extras that go where `who` says at `out`; returns the end.
+  float* WriteExtras(int i, ObserveExtra who, float* out) const;
   void ApplyPrimitive(int agent);
   void StepRewards();
   void Emit(int agent, common::EndReason reason, bool terminated, bool truncated,

@@ -80,7 +80,8 @@ MacroConfig ConfigFor(const std::string& mode) {
   c.primitive = mode == "primitive" || mode == "primitive_continuous";
   if (mode == "pd") c.controller = ControllerKind::kPdContinuous;
   if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
-  if (mode == "extras") c.observe_waypoints = c.observe_time = true;
+  if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
+  if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
   c.gamma = 0.97;
   return c;
 }
@@ -149,7 +150,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "greedy", "extras"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "greedy", "extras", "critic_extras"}) {
       cases.push_back({s, m});
     }
   }
@@ -233,8 +234,8 @@ TEST(MacroEnvTest, AsyncAgentsEndAtDifferentStepsOnACraftedState) {
 
 TEST(MacroEnvTest, ObservedWaypointsAndTimeFollowTheOtherAgentsMacroActions) {
   MacroConfig c;
-  c.observe_waypoints = true;
-  c.observe_time = true;
+  c.observe_waypoints = ObserveExtra::kOn;
+  c.observe_time = ObserveExtra::kOn;
   MacroEnv e = CraftedSpread(false, c);
   const env::EnvSpec& spec = e.env().spec();
   // layout: env observation (18), 2 others x [running, dx, dy, steps left], time left
@@ -292,6 +293,45 @@ TEST(MacroEnvTest, ObservedWaypointsAndTimeFollowTheOtherAgentsMacroActions) {
   EXPECT_EQ(out[0].next_obs, std::vector<float>(o0.begin(), o0.end()));
   EXPECT_EQ(out[0].obs.size(), 27u);
   EXPECT_EQ(out[0].obs[26], 1.0f);
+}
+
+TEST(MacroEnvTest, CriticOnlyExtrasFollowTheAgentsInTheStateAndLeaveTheObservations) {
+  MacroConfig c;
+  c.observe_waypoints = ObserveExtra::kCritic;
+  c.observe_time = ObserveExtra::kCritic;
+  MacroEnv e = CraftedSpread(false, c);
+  const env::EnvSpec& spec = e.env().spec();
+  // state: the three env observations (18 each), then 9 extras per agent
+  ASSERT_EQ(e.task().state_dim, 3 * 18 + 3 * 9);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(e.task().agents[i].obs_dim, 18);
+    EXPECT_EQ(e.task().agents[i].obs_offset, 18 * i);
+  }
+  e.SetAction(0, std::vector<float>{0.0f, 0.0f});
+  e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
+  e.SetAction(2, std::vector<float>{0.8f, -0.8f});
+  common::TransitionBatch out;
+  e.Advance(out);
+  ASSERT_EQ(e.deciding(), std::vector<int>{0});
+  std::vector<float> env_obs(spec.total_obs_dim);
+  e.env().ObserveAll(env_obs.data());
+  for (int k = 0; k < spec.total_obs_dim; ++k) EXPECT_EQ(e.state()[k], env_obs[k]);
+  const auto o0 = e.observation(0);
+  EXPECT_EQ(std::vector<float>(o0.begin(), o0.end()), std::vector<float>(env_obs.begin(), env_obs.begin() + 18));
+  const auto& pos = e.env().state().pos;
+  const float* x0 = e.state().data() + 54;  // agent 0's extras: agents 1 and 2, then time
+  EXPECT_EQ(x0[0], 1.0f);
+  EXPECT_EQ(x0[1], static_cast<float>(-0.8f - pos[0].x));
+  EXPECT_EQ(x0[6], static_cast<float>(-0.8f - pos[0].y));
+  EXPECT_EQ(x0[8], 24.0f / 25.0f);
+  const float* x2 = e.state().data() + 54 + 18;  // agent 2's: agent 0 deciding, agent 1 running
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(x2[k], 0.0f);
+  EXPECT_EQ(x2[4], 1.0f);
+  EXPECT_EQ(x2[5], static_cast<float>(-0.8f - pos[2].x));
+  EXPECT_EQ(x2[6], static_cast<float>(0.8f - pos[2].y));
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].next_state, std::vector<float>(e.state().begin(), e.state().end()));
+  EXPECT_EQ(out[0].obs.size(), 18u);
 }
 
 TEST(MacroEnvTest, WithoutExtrasTheObservationIsTheEnvs) {
@@ -441,11 +481,22 @@ TEST(MacroConfigTest, OverridesAreParsedAndBadValuesNamed) {
   EXPECT_THROW(ApplyMacroOverrides(bad_gamma, c), std::invalid_argument);
   common::KeyValues bad_steps = {{"max_macro_steps", "0"}};
   EXPECT_THROW(ApplyMacroOverrides(bad_steps, c), std::invalid_argument);
-  common::KeyValues extras = {{"observe_waypoints", "true"}, {"observe_time", "yes"}};
+  common::KeyValues extras = {{"observe_waypoints", "true"}, {"observe_time", "critic"}};
   MacroConfig x;
   ApplyMacroOverrides(extras, x);
-  EXPECT_TRUE(x.observe_waypoints);
-  EXPECT_TRUE(x.observe_time);
+  EXPECT_EQ(x.observe_waypoints, ObserveExtra::kOn);
+  EXPECT_EQ(x.observe_time, ObserveExtra::kCritic);
+  common::KeyValues off = {{"observe_waypoints", "no"}, {"observe_time", "off"}};
+  ApplyMacroOverrides(off, x);
+  EXPECT_EQ(x.observe_waypoints, ObserveExtra::kOff);
+  EXPECT_EQ(x.observe_time, ObserveExtra::kOff);
+  common::KeyValues bad_extra = {{"observe_time", "actor"}};
+  try {
+    ApplyMacroOverrides(bad_extra, x);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("off, on, critic"), std::string::npos) << e.what();
+  }
   common::KeyValues primitive_waypoints = {{"mode", "primitive"}, {"observe_waypoints", "true"}};
   try {
     MacroConfig p;
