@@ -202,15 +202,21 @@ MacroEnv CraftedSpread(bool sync, MacroConfig c = {}) {
   return e;
 }
 
+// First macro-actions on CraftedSpread: agent 0 targets its own position (reached after one
+// step), agents 1 and 2 cross the arena to (-0.8, 0.8) and (0.8, -0.8) (absolute waypoints: the
+// target is the float action widened to double); one Advance.
+void AdvanceStayAndCross(MacroEnv& e, common::TransitionBatch& out) {
+  e.SetAction(0, std::vector<float>{0.0f, 0.0f});
+  e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
+  e.SetAction(2, std::vector<float>{0.8f, -0.8f});
+  e.Advance(out);
+}
+
 TEST(MacroEnvTest, AsyncAgentsEndAtDifferentStepsOnACraftedState) {
   for (bool sync : {false, true}) {
     MacroEnv e = CraftedSpread(sync);
-    // agent 0 targets its own position (reached after one step), agents 1 and 2 cross the arena
-    e.SetAction(0, std::vector<float>{0.0f, 0.0f});
-    e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
-    e.SetAction(2, std::vector<float>{0.8f, -0.8f});
     common::TransitionBatch out;
-    e.Advance(out);
+    AdvanceStayAndCross(e, out);
     if (!sync) {
       ASSERT_EQ(out.size(), 1u);
       EXPECT_EQ(out[0].agent, 0);
@@ -262,13 +268,8 @@ TEST(MacroEnvTest, ObservedWaypointsAndTimeFollowTheOtherAgentsMacroActions) {
     for (int k = 18; k < 26; ++k) EXPECT_EQ(o[k], 0.0f);
     EXPECT_EQ(o[26], 1.0f);
   }
-  // agent 0 stays (reached after one step), 1 and 2 cross the arena (absolute waypoints: the
-  // target is the float action widened to double)
-  e.SetAction(0, std::vector<float>{0.0f, 0.0f});
-  e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
-  e.SetAction(2, std::vector<float>{0.8f, -0.8f});
   common::TransitionBatch out;
-  e.Advance(out);
+  AdvanceStayAndCross(e, out);
   ASSERT_EQ(e.deciding(), std::vector<int>{0});
   check_env_prefix();
   const auto& pos = e.env().state().pos;
@@ -307,11 +308,8 @@ TEST(MacroEnvTest, CriticOnlyExtrasFollowTheAgentsInTheStateAndLeaveTheObservati
     EXPECT_EQ(e.task().agents[i].obs_dim, 18);
     EXPECT_EQ(e.task().agents[i].obs_offset, 18 * i);
   }
-  e.SetAction(0, std::vector<float>{0.0f, 0.0f});
-  e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
-  e.SetAction(2, std::vector<float>{0.8f, -0.8f});
   common::TransitionBatch out;
-  e.Advance(out);
+  AdvanceStayAndCross(e, out);
   ASSERT_EQ(e.deciding(), std::vector<int>{0});
   std::vector<float> env_obs(spec.total_obs_dim);
   e.env().ObserveAll(env_obs.data());
