@@ -33,10 +33,9 @@ const char* ObserveExtraName(ObserveExtra e) {
 
 namespace {
 
-// off / on / critic; the booleans false / true (0, 1, no, yes) read as off / on.
+// critic, or a boolean (off / on, false / true, 0 / 1, no / yes) for off / on.
 ObserveExtra ParseObserveExtra(const std::string& key, const std::string& text) {
   if (text == "critic") return ObserveExtra::kCritic;
-  if (text == "off" || text == "on") return text == "on" ? ObserveExtra::kOn : ObserveExtra::kOff;
   try {
     return common::ParseBool(key, text) ? ObserveExtra::kOn : ObserveExtra::kOff;
   } catch (const std::invalid_argument&) {

@@ -63,8 +63,8 @@ struct MacroConfig {
 // Applies the macro keys of `kv` (mode, controller, waypoint_mapping, waypoint_scale,
 // waypoint_radius, reach_tolerance, axis_tolerance, max_macro_steps, comm_hold_steps,
 // macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd, observe_waypoints,
-// observe_time) to `config` and removes
-// them from `kv`. Throws std::invalid_argument naming the key on a bad value.
+// observe_time) to `config` and removes them from `kv`. Throws std::invalid_argument naming the
+// key on a bad value.
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);
 
 // The resolved config as key=value (every macro key).
