@@ -313,7 +313,7 @@ double MedianOf(std::vector<double> v) {
 // learning off and on, each for --seconds, --runs times; medians.
 int RunPipelineBench(const PipelineFlags& f) {
   RunConfig rc = ParseRunConfig(CollectKv(f.config, f.overrides));
-  torch::set_num_threads(1);
+  common::SetComputeThreads(1);
   std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s;
   for (int r = 0; r < f.runs; ++r) {
     // baseline: env + batched inference in this process, no transport

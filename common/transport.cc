@@ -170,10 +170,11 @@ class ZapHandler {
   std::thread thread_;
 };
 
-// A socket's event monitor: libzmq pushes events to an inproc PAIR that Drain() reads.
+// A socket's event monitor: libzmq pushes events to an inproc PAIR that Drain() reads. It must
+// be destroyed before the socket it watches (declare it after that socket).
 class Monitor {
  public:
-  Monitor(zmq::context_t& ctx, zmq::socket_t& s) : pair_(ctx, zmq::socket_type::pair) {
+  Monitor(zmq::context_t& ctx, zmq::socket_t& s) : pair_(ctx, zmq::socket_type::pair), watched_(s.handle()) {
     static std::atomic<int> next{0};
     const std::string ep = "inproc://macmappo.monitor." + std::to_string(::getpid()) + "." + std::to_string(next++);
     const int events = ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_HANDSHAKE_FAILED_AUTH |
@@ -185,6 +186,13 @@ class Monitor {
     pair_.set(zmq::sockopt::linger, 0);
     pair_.connect(ep);
   }
+  // Stops the monitoring before our end closes. Otherwise libzmq's I/O thread blocks forever
+  // sending the watched socket's next event (its DISCONNECTED when that socket closes) into a
+  // PAIR nobody reads, and every socket of the shared context stops moving data
+  // (zeromq/libzmq#3575; seen as a second learner in one process never answering its workers).
+  ~Monitor() { zmq_socket_monitor(watched_, nullptr, 0); }
+  Monitor(const Monitor&) = delete;
+  Monitor& operator=(const Monitor&) = delete;
   // Calls f(event, value) for every queued event.
   template <typename F>
   void Drain(F f) {
@@ -202,6 +210,7 @@ class Monitor {
 
  private:
   zmq::socket_t pair_;
+  void* watched_;  // the monitored socket's handle
 };
 
 void SetCurveServer(zmq::socket_t& s, const CurveConfig& c, const std::string& domain) {

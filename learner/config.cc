@@ -46,6 +46,9 @@ void LearnerConfig::Validate() const {
   if (keep_checkpoints < 1) throw std::invalid_argument("keep_checkpoints must be >= 1");
   if (checkpoint_every < 1) throw std::invalid_argument("checkpoint_every must be >= 1");
   if (torch_threads < 1) throw std::invalid_argument("torch_threads must be >= 1");
+  if (update_threads != 1 && update_threads != 2) {
+    throw std::invalid_argument("update_threads=" + std::to_string(update_threads) + " (allowed: 1, 2)");
+  }
 }
 
 const std::vector<std::string>& LearnerKeys() {
@@ -55,7 +58,7 @@ const std::vector<std::string>& LearnerKeys() {
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
       "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
       "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_unit", "max_policy_lag", "seed",
-      "keep_checkpoints", "checkpoint_every", "torch_threads"};
+      "keep_checkpoints", "checkpoint_every", "torch_threads", "update_threads"};
   return kKeys;
 }
 
@@ -109,6 +112,7 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "keep_checkpoints") c.keep_checkpoints = static_cast<int>(ParseInt(k, v, 1, 100000));
     else if (k == "checkpoint_every") c.checkpoint_every = static_cast<int>(ParseInt(k, v, 1, 100000000));
     else if (k == "torch_threads") c.torch_threads = static_cast<int>(ParseInt(k, v, 1, 1024));
+    else if (k == "update_threads") c.update_threads = static_cast<int>(ParseInt(k, v, 1, 2));
     else used = false;
     it = used ? kv.erase(it) : std::next(it);
   }
@@ -142,6 +146,7 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"keep_checkpoints", std::to_string(c.keep_checkpoints)},
       {"checkpoint_every", std::to_string(c.checkpoint_every)},
       {"torch_threads", std::to_string(c.torch_threads)},
+      {"update_threads", std::to_string(c.update_threads)},
   };
 }
 

@@ -58,7 +58,10 @@ struct LearnerConfig {
   uint64_t seed = 1;                // network init and minibatch shuffling
   int keep_checkpoints = 3;         // newest checkpoints kept, >= 1
   int checkpoint_every = 50;        // updates between checkpoints, >= 1
-  int torch_threads = 1;            // LibTorch intra-op threads, >= 1
+  int torch_threads = 1;            // LibTorch (and OpenBLAS) intra-op threads, >= 1
+  // 2: each minibatch trains the critics on a second thread while the actors train on this one
+  // (independent networks and losses, so the result is the same as with 1, bit for bit)
+  int update_threads = 2;           // 1 or 2
 
   void Validate() const;
 };
@@ -68,7 +71,7 @@ struct LearnerConfig {
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
 // critic_per_agent, cost_limit, lagrange_lr, lagrange_init, hidden, layers, activation,
 // feature_norm, actor_agent_id, log_std_init, batch_size,
-// batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads) and removes
+// batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads, update_threads) and removes
 // them from `kv`; validates. Throws std::invalid_argument naming the key.
 void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& config);
 

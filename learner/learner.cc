@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <map>
 #include <numeric>
 #include <stdexcept>
@@ -53,7 +54,7 @@ double GradNorm(std::vector<torch::Tensor> params, double max_norm) {
 Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
     : task_(task), config_(config) {
   config_.Validate();
-  torch::set_num_threads(config_.torch_threads);
+  common::SetComputeThreads(config_.torch_threads);
   torch::manual_seed(config_.seed);
   policy_ = std::make_unique<common::PolicyBank>(task_, config_.policy);
   policy_->Seed(config_.seed + 1);
@@ -361,6 +362,32 @@ UpdateStats Learner::Update() {
       if (c_old[c].defined()) c_perm[c] = torch::randperm(c_old[c].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
     }
     for (int mb = 0; mb < ppo.num_minibatches; ++mb) {
+      // critics (and cost critics, on the same rows); with update_threads=2 on a second thread
+      // while the actors train here. The two touch disjoint networks, optimizers and ValueNorms,
+      // and each keeps its own op order, so the result does not depend on update_threads.
+      UpdateStats cst;  // the critics' timings and grad norm, merged below
+      double mb_vl = 0, mb_cvl = 0;
+      int mb_vterms = 0;
+      const auto critic_pass = [&] {
+        for (int c = 0; c < n_critics; ++c) {
+          if (!c_old[c].defined()) continue;
+          const int64_t n = c_old[c].size(0);
+          const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
+          if (hi <= lo) continue;
+          const torch::Tensor idx = c_perm[c].slice(0, lo, hi);
+          const torch::Tensor in = critic_in[c].index_select(0, idx);
+          mb_vl += CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
+                              c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), cst,
+                              &cst.critic_grad_norm);
+          if (constrained) {
+            mb_cvl += CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo, in,
+                                 cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), cst, nullptr);
+          }
+          ++mb_vterms;
+        }
+      };
+      std::future<void> critics_done;
+      if (config_.update_threads == 2) critics_done = std::async(std::launch::async, critic_pass);
       // actors
       for (int r = 0; r < n_roles; ++r) {
         if (!a_in[r].defined()) continue;
@@ -388,22 +415,18 @@ UpdateStats Learner::Update() {
         sum_cf += pl.clip_fraction.item<double>();
         ++n_terms;
       }
-      // critics (and cost critics, on the same rows)
-      for (int c = 0; c < n_critics; ++c) {
-        if (!c_old[c].defined()) continue;
-        const int64_t n = c_old[c].size(0);
-        const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
-        if (hi <= lo) continue;
-        const torch::Tensor idx = c_perm[c].slice(0, lo, hi);
-        const torch::Tensor in = critic_in[c].index_select(0, idx);
-        sum_vl += CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
-                             c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), st, &st.critic_grad_norm);
-        if (constrained) {
-          sum_cvl += CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo, in,
-                                cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), st, nullptr);
-        }
-        ++n_vterms;
+      if (critics_done.valid()) {
+        critics_done.get();  // rethrows what the critic thread threw
+      } else {
+        critic_pass();
       }
+      st.forward_s += cst.forward_s;
+      st.backward_s += cst.backward_s;
+      st.optimizer_s += cst.optimizer_s;
+      if (mb_vterms > 0) st.critic_grad_norm = cst.critic_grad_norm;
+      sum_vl += mb_vl;
+      sum_cvl += mb_cvl;
+      n_vterms += mb_vterms;
     }
     // early stop: this epoch moved the policy further than target_kl from the behaviour policy
     if (ppo.target_kl > 0 && n_terms > terms_before &&

@@ -1,5 +1,7 @@
 #include "common/nets/networks.h"
 
+#include <dlfcn.h>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -135,6 +137,14 @@ CriticImpl::CriticImpl(int in_dim, const MlpConfig& config) {
 
 torch::Tensor CriticImpl::forward(torch::Tensor x) {
   return value->forward(trunk->forward(x)).squeeze(-1);
+}
+
+void SetComputeThreads(int n) {
+  if (n < 1) throw std::invalid_argument("compute threads must be >= 1, got " + std::to_string(n));
+  torch::set_num_threads(n);
+  // looked up at run time: LibTorch may be linked against another BLAS, which keeps its own
+  using SetThreads = void (*)(int);
+  if (void* f = dlsym(RTLD_DEFAULT, "openblas_set_num_threads")) reinterpret_cast<SetThreads>(f)(n);
 }
 
 std::vector<float> FlattenParameters(torch::nn::Module& module) {

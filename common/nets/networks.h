@@ -75,6 +75,12 @@ torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean,
 // Entropy of the diagonal Gaussian, summed over dims, broadcast to [B].
 torch::Tensor GaussianEntropy(const torch::Tensor& log_std, int64_t batch);
 
+// Sets LibTorch's intra-op threads and, when LibTorch runs on OpenBLAS, OpenBLAS's own thread
+// pool to `n` (>= 1). torch::set_num_threads alone leaves OpenBLAS one thread per core: its
+// threads spin beside the worker processes and, when two threads train networks at once,
+// fight each other (measured in docs/benchmarks.md).
+void SetComputeThreads(int n);
+
 // Every parameter of `module` flattened into one float vector (registration order).
 std::vector<float> FlattenParameters(torch::nn::Module& module);
 // Loads `flat` into `module`'s parameters; throws std::invalid_argument when sizes differ.

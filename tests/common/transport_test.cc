@@ -82,6 +82,23 @@ TEST(TransportTest, WorksOverTcpLoopback) {
   RoundTrip("tcp://127.0.0.1:" + std::to_string(FreePorts()));
 }
 
+TEST(TransportTest, LearnersClosedAsTheirWorkersLeaveDoNotStallTheSharedContext) {
+  // Each learner closes just as its connected worker goes away. A socket monitor left running
+  // past its reader would block ZeroMQ's I/O thread on the DISCONNECTED event, and every later
+  // learner in this process (one context) would never hear from its workers.
+  TransportConfig c;
+  for (int i = 0; i < 40; ++i) {
+    const std::string address = "tcp://127.0.0.1:" + std::to_string(FreePorts());
+    auto learner = std::make_unique<LearnerTransport>(address, c);
+    auto worker = std::make_unique<WorkerTransport>(address, c);
+    ASSERT_TRUE(worker->Send("rollout"));
+    ASSERT_TRUE(Eventually([&] { return learner->Poll(milliseconds(1)).kind == LearnerTransport::Kind::kWorker; }));
+    learner.reset();
+    worker.reset();
+  }
+  RoundTrip("tcp://127.0.0.1:" + std::to_string(FreePorts()));
+}
+
 TEST(TransportTest, BindFailureNamesTheEndpoint) {
   TransportConfig c;
   const std::string a = "inproc://twice";

@@ -53,14 +53,19 @@ struct Trained {
   std::unique_ptr<Learner> learner;
 };
 
-Trained TrainSome(int updates, uint64_t seed, double cost_limit = -1.0) {
-  Trained t;
-  actor::env::ScenarioParams p = actor::env::ResolveScenarioParams("simple_spread", {});
+LearnerConfig SomeConfig(uint64_t seed, double cost_limit) {
   LearnerConfig lc;
   lc.batch_size = 500;
   lc.ppo.ppo_epochs = 2;
   lc.ppo.cost_limit = cost_limit;
   lc.seed = seed;
+  return lc;
+}
+
+Trained TrainSome(int updates, uint64_t seed, double cost_limit = -1.0) {
+  Trained t;
+  actor::env::ScenarioParams p = actor::env::ResolveScenarioParams("simple_spread", {});
+  const LearnerConfig lc = SomeConfig(seed, cost_limit);
   actor::WorkerConfig wc;
   wc.num_envs = 4;
   t.worker = std::make_unique<actor::RolloutWorker>("simple_spread", p, actor::macro::MacroConfig{}, wc, lc.policy);
@@ -117,6 +122,27 @@ TEST(CheckpointTest, RoundTripRestoresParametersOptimizerStateAndCounters) {
   EXPECT_EQ(b.learner->ExportWeights().params, a.learner->ExportWeights().params)
       << "optimizer moments, ValueNorm and RNG were restored";
   fs::remove_all(dir);
+}
+
+TEST(LearnerTest, TrainingTheCriticsOnASecondThreadGivesTheSameUpdatesBitForBit) {
+  for (const double cost_limit : {-1.0, 0.1}) {  // with and without the cost critics
+    Trained a = TrainSome(0, 5, cost_limit);
+    LearnerConfig lc = SomeConfig(5, cost_limit);
+    ASSERT_EQ(lc.update_threads, 2) << "the default runs the critics on a second thread";
+    lc.update_threads = 1;
+    Learner sequential(a.worker->task(), lc);
+    for (int u = 0; u < 3; ++u) {
+      const auto [sa, sb] = UpdateBothOnTheSameData(a, sequential);
+      EXPECT_EQ(sa.policy_loss, sb.policy_loss);
+      EXPECT_EQ(sa.value_loss, sb.value_loss);
+      EXPECT_EQ(sa.cost_value_loss, sb.cost_value_loss);
+      EXPECT_EQ(sa.explained_variance, sb.explained_variance) << "the critics' weights agree";
+      EXPECT_EQ(sa.critic_grad_norm, sb.critic_grad_norm);
+      EXPECT_GT(sa.forward_s, 0.0);
+      EXPECT_EQ(sequential.ExportWeights().params, a.learner->ExportWeights().params);
+      a.worker->LoadWeights(a.learner->ExportWeights());
+    }
+  }
 }
 
 TEST(CheckpointTest, ConstrainedLearnersRestoreCostCriticsAndTheMultiplier) {
@@ -209,6 +235,11 @@ TEST(LearnerConfigTest, CostLimitKeysParseAndBadValuesNameTheKeyAndWhatIsAllowed
   EXPECT_NE(error_of("cost_limit", "-1").find("or none"), std::string::npos);
   EXPECT_NE(error_of("lagrange_lr", "0").find("lagrange_lr"), std::string::npos);
   EXPECT_NE(error_of("lagrange_init", "-0.5").find("lagrange_init"), std::string::npos);
+  EXPECT_NE(error_of("update_threads", "3").find("update_threads=3 is out of range (allowed: 1..2)"), std::string::npos);
+  kv = {{"update_threads", "1"}};
+  ApplyLearnerOverrides(kv, c);
+  EXPECT_EQ(c.update_threads, 1);
+  EXPECT_EQ(LearnerConfigToKeyValues(c).at("update_threads"), "1");
 }
 
 // A one-step bandit: the action a ~ N(mu, sigma) earns no reward and costs 1 when a > 0.
