@@ -3,6 +3,7 @@
 #include <malloc.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <stdexcept>
 
@@ -24,6 +25,14 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 64 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   mallopt(M_TOP_PAD, 16 << 20);
+  // LibTorch takes its AVX2 kernels on a CPU with AVX-512 unless told otherwise; its AVX-512 ones
+  // run tanh and its gradient about 1.8x faster and lift learning-on throughput by ~20%
+  // (docs/benchmarks.md). Chosen before the first LibTorch call (it reads this once), only when
+  // the CPU has every extension those kernels use, and never over the user's own choice.
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq")) {
+    setenv("ATEN_CPU_CAPABILITY", "avx512", /*overwrite=*/0);
+  }
   // logs go to stderr; stdout is only for each command's output
   spdlog::set_default_logger(spdlog::stderr_color_mt("macmappo"));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
