@@ -46,8 +46,8 @@ void LearnerConfig::Validate() const {
   if (keep_checkpoints < 1) throw std::invalid_argument("keep_checkpoints must be >= 1");
   if (checkpoint_every < 1) throw std::invalid_argument("checkpoint_every must be >= 1");
   if (torch_threads < 1) throw std::invalid_argument("torch_threads must be >= 1");
-  if (update_threads != 1 && update_threads != 2) {
-    throw std::invalid_argument("update_threads=" + std::to_string(update_threads) + " (allowed: 1, 2)");
+  if (update_threads < 1 || update_threads > 64) {
+    throw std::invalid_argument("update_threads=" + std::to_string(update_threads) + " (allowed: 1..64)");
   }
 }
 
@@ -112,7 +112,7 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "keep_checkpoints") c.keep_checkpoints = static_cast<int>(ParseInt(k, v, 1, 100000));
     else if (k == "checkpoint_every") c.checkpoint_every = static_cast<int>(ParseInt(k, v, 1, 100000000));
     else if (k == "torch_threads") c.torch_threads = static_cast<int>(ParseInt(k, v, 1, 1024));
-    else if (k == "update_threads") c.update_threads = static_cast<int>(ParseInt(k, v, 1, 2));
+    else if (k == "update_threads") c.update_threads = static_cast<int>(ParseInt(k, v, 1, 64));
     else used = false;
     it = used ? kv.erase(it) : std::next(it);
   }

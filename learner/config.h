@@ -59,9 +59,9 @@ struct LearnerConfig {
   int keep_checkpoints = 3;         // newest checkpoints kept, >= 1
   int checkpoint_every = 50;        // updates between checkpoints, >= 1
   int torch_threads = 1;            // LibTorch (and OpenBLAS) intra-op threads, >= 1
-  // 2: each minibatch trains the critics on a second thread while the actors train on this one
-  // (independent networks and losses, so the result is the same as with 1, bit for bit)
-  int update_threads = 2;           // 1 or 2
+  // threads that train a minibatch's networks (actors, critics, cost critics) side by side;
+  // independent networks and losses, so the result does not depend on it, bit for bit
+  int update_threads = 2;           // 1..64
 
   void Validate() const;
 };

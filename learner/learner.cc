@@ -1,6 +1,7 @@
 #include "learner/learner.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <future>
@@ -191,6 +192,17 @@ void CriticTargets(const std::vector<std::vector<int64_t>>& rows, const CriticVa
   }
 }
 
+// One network's step on one minibatch, and what it reports.
+struct MinibatchTask {
+  enum Kind { kActor, kCritic, kCostCritic };
+  MinibatchTask(Kind k, int i) : kind(k), index(i) {}
+  Kind kind;
+  int index;  // role or critic
+  bool ran = false;  // false when this network's share of the minibatch is empty
+  double loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0, grad_norm = 0;
+  UpdateStats stats;  // its forward / backward / optimizer seconds
+};
+
 // One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss.
 double CriticStep(common::Critic& critic, torch::optim::Adam& opt, ValueNorm& norm, const PpoConfig& ppo,
                   const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
@@ -362,71 +374,95 @@ UpdateStats Learner::Update() {
       if (c_old[c].defined()) c_perm[c] = torch::randperm(c_old[c].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
     }
     for (int mb = 0; mb < ppo.num_minibatches; ++mb) {
-      // critics (and cost critics, on the same rows); with update_threads=2 on a second thread
-      // while the actors train here. The two touch disjoint networks, optimizers and ValueNorms,
-      // and each keeps its own op order, so the result does not depend on update_threads.
-      UpdateStats cst;  // the critics' timings and grad norm, merged below
-      double mb_vl = 0, mb_cvl = 0;
-      int mb_vterms = 0;
-      const auto critic_pass = [&] {
-        for (int c = 0; c < n_critics; ++c) {
-          if (!c_old[c].defined()) continue;
-          const int64_t n = c_old[c].size(0);
-          const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
-          if (hi <= lo) continue;
+      // One task per network: every actor role, every critic, every cost critic. They share no
+      // network, optimizer, ValueNorm or random draw (the permutations are drawn above), so
+      // `update_threads` threads take them in any order and the result is the same bit for bit;
+      // their figures are summed in task order. Actors first: they are the longest.
+      std::vector<MinibatchTask> tasks;
+      for (int r = 0; r < n_roles; ++r) {
+        if (a_in[r].defined()) tasks.emplace_back(MinibatchTask::kActor, r);
+      }
+      for (int c = 0; c < n_critics; ++c) {
+        if (!c_old[c].defined()) continue;
+        tasks.emplace_back(MinibatchTask::kCritic, c);
+        if (constrained) tasks.emplace_back(MinibatchTask::kCostCritic, c);
+      }
+      const auto run_task = [&](MinibatchTask& task) {
+        const bool actor = task.kind == MinibatchTask::kActor;
+        const int64_t n = actor ? a_in[task.index].size(0) : c_old[task.index].size(0);
+        const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
+        if (hi <= lo) return;
+        task.ran = true;
+        UpdateStats& ts = task.stats;
+        if (!actor) {
+          const int c = task.index;
           const torch::Tensor idx = c_perm[c].slice(0, lo, hi);
           const torch::Tensor in = critic_in[c].index_select(0, idx);
-          mb_vl += CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
-                              c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), cst,
-                              &cst.critic_grad_norm);
-          if (constrained) {
-            mb_cvl += CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo, in,
-                                 cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), cst, nullptr);
+          if (task.kind == MinibatchTask::kCritic) {
+            task.loss = CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
+                                   c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), ts,
+                                   &task.grad_norm);
+          } else {
+            task.loss = CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo,
+                                   in, cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), ts,
+                                   &task.grad_norm);
           }
-          ++mb_vterms;
+          return;
         }
-      };
-      std::future<void> critics_done;
-      if (config_.update_threads == 2) critics_done = std::async(std::launch::async, critic_pass);
-      // actors
-      for (int r = 0; r < n_roles; ++r) {
-        if (!a_in[r].defined()) continue;
-        const int64_t n = a_in[r].size(0);
-        const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
-        if (hi <= lo) continue;
+        const int r = task.index;
         const torch::Tensor idx = a_perm[r].slice(0, lo, hi);
         Clock::time_point t0 = Clock::now();
         const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
         const PolicyLossTerms pl = PolicyLoss(ev.log_prob, a_logp[r].index_select(0, idx), a_adv[r].index_select(0, idx), ppo.clip);
         const torch::Tensor entropy = ev.entropy.mean();
         const torch::Tensor loss = pl.loss - ppo.entropy_coef * entropy;
-        st.forward_s += Since(t0);
+        ts.forward_s += Since(t0);
         t0 = Clock::now();
         impl_->actor_opts[r]->zero_grad();
         loss.backward();
-        st.backward_s += Since(t0);
+        ts.backward_s += Since(t0);
         t0 = Clock::now();
-        st.actor_grad_norm = GradNorm(policy_->actor(r)->parameters(), ppo.max_grad_norm);
+        task.grad_norm = GradNorm(policy_->actor(r)->parameters(), ppo.max_grad_norm);
         impl_->actor_opts[r]->step();
-        st.optimizer_s += Since(t0);
-        sum_pl += pl.loss.item<double>();
-        sum_ent += entropy.item<double>();
-        sum_kl += pl.approx_kl.item<double>();
-        sum_cf += pl.clip_fraction.item<double>();
-        ++n_terms;
+        ts.optimizer_s += Since(t0);
+        task.loss = pl.loss.item<double>();
+        task.entropy = entropy.item<double>();
+        task.approx_kl = pl.approx_kl.item<double>();
+        task.clip_fraction = pl.clip_fraction.item<double>();
+      };
+      std::atomic<size_t> next_task{0};
+      const auto work = [&] {
+        for (size_t i = next_task++; i < tasks.size(); i = next_task++) run_task(tasks[i]);
+      };
+      std::vector<std::future<void>> helpers;
+      const size_t n_helpers = std::min(tasks.size(), static_cast<size_t>(config_.update_threads)) - 1;
+      for (size_t h = 0; h < n_helpers; ++h) helpers.push_back(std::async(std::launch::async, work));
+      work();
+      for (std::future<void>& f : helpers) f.get();  // rethrows what a helper threw
+      for (const MinibatchTask& task : tasks) {
+        if (!task.ran) continue;
+        st.forward_s += task.stats.forward_s;
+        st.backward_s += task.stats.backward_s;
+        st.optimizer_s += task.stats.optimizer_s;
+        switch (task.kind) {
+          case MinibatchTask::kActor:
+            st.actor_grad_norm = task.grad_norm;
+            sum_pl += task.loss;
+            sum_ent += task.entropy;
+            sum_kl += task.approx_kl;
+            sum_cf += task.clip_fraction;
+            ++n_terms;
+            break;
+          case MinibatchTask::kCritic:
+            st.critic_grad_norm = task.grad_norm;
+            sum_vl += task.loss;
+            ++n_vterms;
+            break;
+          case MinibatchTask::kCostCritic:
+            sum_cvl += task.loss;
+            break;
+        }
       }
-      if (critics_done.valid()) {
-        critics_done.get();  // rethrows what the critic thread threw
-      } else {
-        critic_pass();
-      }
-      st.forward_s += cst.forward_s;
-      st.backward_s += cst.backward_s;
-      st.optimizer_s += cst.optimizer_s;
-      if (mb_vterms > 0) st.critic_grad_norm = cst.critic_grad_norm;
-      sum_vl += mb_vl;
-      sum_cvl += mb_cvl;
-      n_vterms += mb_vterms;
     }
     // early stop: this epoch moved the policy further than target_kl from the behaviour policy
     if (ppo.target_kl > 0 && n_terms > terms_before &&

@@ -124,22 +124,23 @@ TEST(CheckpointTest, RoundTripRestoresParametersOptimizerStateAndCounters) {
   fs::remove_all(dir);
 }
 
-TEST(LearnerTest, TrainingTheCriticsOnASecondThreadGivesTheSameUpdatesBitForBit) {
-  for (const double cost_limit : {-1.0, 0.1}) {  // with and without the cost critics
+TEST(LearnerTest, TrainingTheNetworksOnSeveralThreadsGivesTheSameUpdatesBitForBit) {
+  // with and without the cost critics; one thread, and more threads than networks
+  for (const auto& [cost_limit, threads] : {std::pair{-1.0, 1}, {0.1, 1}, {0.1, 9}}) {
     Trained a = TrainSome(0, 5, cost_limit);
     LearnerConfig lc = SomeConfig(5, cost_limit);
-    ASSERT_EQ(lc.update_threads, 2) << "the default runs the critics on a second thread";
-    lc.update_threads = 1;
-    Learner sequential(a.worker->task(), lc);
+    ASSERT_EQ(lc.update_threads, 2) << "the default trains on two threads";
+    lc.update_threads = threads;
+    Learner other(a.worker->task(), lc);
     for (int u = 0; u < 3; ++u) {
-      const auto [sa, sb] = UpdateBothOnTheSameData(a, sequential);
+      const auto [sa, sb] = UpdateBothOnTheSameData(a, other);
       EXPECT_EQ(sa.policy_loss, sb.policy_loss);
       EXPECT_EQ(sa.value_loss, sb.value_loss);
       EXPECT_EQ(sa.cost_value_loss, sb.cost_value_loss);
       EXPECT_EQ(sa.explained_variance, sb.explained_variance) << "the critics' weights agree";
       EXPECT_EQ(sa.critic_grad_norm, sb.critic_grad_norm);
       EXPECT_GT(sa.forward_s, 0.0);
-      EXPECT_EQ(sequential.ExportWeights().params, a.learner->ExportWeights().params);
+      EXPECT_EQ(other.ExportWeights().params, a.learner->ExportWeights().params);
       a.worker->LoadWeights(a.learner->ExportWeights());
     }
   }
@@ -235,7 +236,7 @@ TEST(LearnerConfigTest, CostLimitKeysParseAndBadValuesNameTheKeyAndWhatIsAllowed
   EXPECT_NE(error_of("cost_limit", "-1").find("or none"), std::string::npos);
   EXPECT_NE(error_of("lagrange_lr", "0").find("lagrange_lr"), std::string::npos);
   EXPECT_NE(error_of("lagrange_init", "-0.5").find("lagrange_init"), std::string::npos);
-  EXPECT_NE(error_of("update_threads", "3").find("update_threads=3 is out of range (allowed: 1..2)"), std::string::npos);
+  EXPECT_NE(error_of("update_threads", "0").find("update_threads=0 is out of range (allowed: 1..64)"), std::string::npos);
   kv = {{"update_threads", "1"}};
   ApplyLearnerOverrides(kv, c);
   EXPECT_EQ(c.update_threads, 1);
