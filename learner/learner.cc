@@ -435,7 +435,8 @@ UpdateStats Learner::Update() {
         for (size_t i = next_task++; i < tasks.size(); i = next_task++) run_task(tasks[i]);
       };
       std::vector<std::future<void>> helpers;
-      const size_t n_helpers = std::min(tasks.size(), static_cast<size_t>(config_.update_threads)) - 1;
+      const size_t n_threads = std::min(tasks.size(), static_cast<size_t>(config_.update_threads));
+      const size_t n_helpers = n_threads > 0 ? n_threads - 1 : 0;
       for (size_t h = 0; h < n_helpers; ++h) helpers.push_back(std::async(std::launch::async, work));
       work();
       for (std::future<void>& f : helpers) f.get();  // rethrows what a helper threw
