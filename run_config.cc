@@ -70,6 +70,14 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
   // macro and learner keys, then what remains must be scenario parameters
   actor::macro::ApplyMacroOverrides(kv, rc.macro);
   learner::ApplyLearnerOverrides(kv, rc.learner);
+  rc.learner.schedule_env_steps = s.env_steps_budget;
+  for (const auto& [key, value] : {std::pair{"lr_schedule", rc.learner.ppo.lr_schedule},
+                                   std::pair{"entropy_schedule", rc.learner.ppo.entropy_schedule}}) {
+    if (value == "linear" && s.env_steps_budget == 0) {
+      throw std::invalid_argument(std::string(key) + "=linear runs over the env_steps budget, which is 0 (no limit); "
+                                  "set env_steps > 0 or " + key + "=constant");
+    }
+  }
   try {
     rc.params = actor::env::ParseScenarioParams(rc.scenario, kv);
   } catch (const std::invalid_argument& e) {

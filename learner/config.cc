@@ -26,6 +26,12 @@ void PpoConfig::Validate() const {
   if (!(target_kl >= 0)) bad("target_kl must be >= 0 (0: off)");
   if (!(clip > 0 && clip < 1)) bad("clip must be in (0, 1)");
   if (!(entropy_coef >= 0)) bad("entropy_coef must be >= 0");
+  if (lr_schedule != "constant" && lr_schedule != "linear") {
+    bad("lr_schedule='" + lr_schedule + "' (allowed: constant, linear)");
+  }
+  if (entropy_schedule != "constant" && entropy_schedule != "linear") {
+    bad("entropy_schedule='" + entropy_schedule + "' (allowed: constant, linear)");
+  }
   if (!(value_loss_coef > 0)) bad("value_loss_coef must be > 0");
   if (!(huber_delta > 0)) bad("huber_delta must be > 0");
   if (!(max_grad_norm > 0)) bad("max_grad_norm must be > 0");
@@ -49,12 +55,13 @@ void LearnerConfig::Validate() const {
   if (update_threads < 1 || update_threads > 64) {
     throw std::invalid_argument("update_threads=" + std::to_string(update_threads) + " (allowed: 1..64)");
   }
+  if (schedule_env_steps < 0) throw std::invalid_argument("schedule_env_steps must be >= 0");
 }
 
 const std::vector<std::string>& LearnerKeys() {
   static const std::vector<std::string> kKeys = {
       "lr", "critic_lr", "adam_eps", "ppo_epochs", "num_minibatches", "target_kl", "clip", "entropy_coef",
-      "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
+      "lr_schedule", "entropy_schedule", "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
       "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
       "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_unit", "max_policy_lag", "seed",
@@ -80,6 +87,8 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "target_kl") p.target_kl = ParseDouble(k, v, 0.0, 100.0);
     else if (k == "clip") p.clip = ParseDouble(k, v, 1e-6, 0.999999);
     else if (k == "entropy_coef") p.entropy_coef = ParseDouble(k, v, 0.0, 100.0);
+    else if (k == "lr_schedule") p.lr_schedule = ParseChoice(k, v, {"constant", "linear"});
+    else if (k == "entropy_schedule") p.entropy_schedule = ParseChoice(k, v, {"constant", "linear"});
     else if (k == "value_loss_coef") p.value_loss_coef = ParseDouble(k, v, 1e-9, 1000.0);
     else if (k == "use_huber") p.use_huber = ParseBool(k, v);
     else if (k == "huber_delta") p.huber_delta = ParseDouble(k, v, 1e-9, 1e9);
@@ -128,7 +137,8 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"ppo_epochs", std::to_string(p.ppo_epochs)},
       {"num_minibatches", std::to_string(p.num_minibatches)}, {"target_kl", Num(p.target_kl)},
       {"clip", Num(p.clip)},
-      {"entropy_coef", Num(p.entropy_coef)}, {"value_loss_coef", Num(p.value_loss_coef)},
+      {"entropy_coef", Num(p.entropy_coef)}, {"lr_schedule", p.lr_schedule},
+      {"entropy_schedule", p.entropy_schedule}, {"value_loss_coef", Num(p.value_loss_coef)},
       {"use_huber", b(p.use_huber)}, {"huber_delta", Num(p.huber_delta)},
       {"clip_value_loss", b(p.clip_value_loss)}, {"max_grad_norm", Num(p.max_grad_norm)},
       {"gae_lambda", Num(p.gae_lambda)}, {"use_valuenorm", b(p.use_valuenorm)},

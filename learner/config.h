@@ -21,6 +21,11 @@ struct PpoConfig {
                                   // exceeds it (0: always run ppo_epochs)
   double clip = 0.2;              // PPO ratio clip, in (0, 1)
   double entropy_coef = 0.01;     // entropy bonus weight, >= 0
+  // "constant" or "linear": linear scales lr and critic_lr (lr_schedule), or entropy_coef
+  // (entropy_schedule), by 1 - (env steps before the update) / env_steps, as the reference
+  // MAPPO's use_linear_lr_decay does per episode; needs an env-steps budget
+  std::string lr_schedule = "constant";
+  std::string entropy_schedule = "constant";
   double value_loss_coef = 1.0;   // value loss weight, > 0
   bool use_huber = true;          // Huber value loss (else squared error)
   double huber_delta = 10.0;      // Huber threshold, > 0
@@ -62,12 +67,15 @@ struct LearnerConfig {
   // threads that train a minibatch's networks (actors, critics, cost critics) side by side;
   // independent networks and losses, so the result does not depend on it, bit for bit
   int update_threads = 2;           // 1..64
+  // the env-steps budget the linear schedules run over (not a key: set from the runtime's
+  // env_steps by ParseRunConfig; 0 with a linear schedule is an error)
+  int64_t schedule_env_steps = 0;
 
   void Validate() const;
 };
 
 // Applies the learner keys of `kv` (lr, critic_lr, adam_eps, ppo_epochs, num_minibatches, target_kl, clip,
-// entropy_coef, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
+// entropy_coef, lr_schedule, entropy_schedule, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
 // critic_per_agent, cost_limit, lagrange_lr, lagrange_init, hidden, layers, activation,
 // feature_norm, actor_agent_id, log_std_init, batch_size,

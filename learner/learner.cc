@@ -239,6 +239,23 @@ UpdateStats Learner::Update() {
   const bool constrained = ppo.constrained();
   UpdateStats st;
   const Clock::time_point t_assembly = Clock::now();
+  // linear schedules: the share of the budget left before this batch (the reference MAPPO's
+  // use_linear_lr_decay, per env step instead of per episode)
+  const double left =
+      config_.schedule_env_steps > 0
+          ? std::max(0.0, 1.0 - static_cast<double>(counters_.env_steps - pending_env_steps_) /
+                                    static_cast<double>(config_.schedule_env_steps))
+          : 1.0;
+  const double lr_scale = ppo.lr_schedule == "linear" ? left : 1.0;
+  const double entropy_coef = ppo.entropy_schedule == "linear" ? ppo.entropy_coef * left : ppo.entropy_coef;
+  const auto set_lr = [](torch::optim::Adam& opt, double lr) {
+    for (torch::optim::OptimizerParamGroup& g : opt.param_groups()) {
+      static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    }
+  };
+  for (auto& o : impl_->actor_opts) set_lr(*o, ppo.lr * lr_scale);
+  for (auto& o : impl_->critic_opts) set_lr(*o, ppo.critic_lr * lr_scale);
+  for (auto& o : impl_->cost_critic_opts) set_lr(*o, ppo.critic_lr * lr_scale);
   const int n_agents = task_.num_agents();
   const int n_critics = static_cast<int>(impl_->critics.size());
 
@@ -415,7 +432,7 @@ UpdateStats Learner::Update() {
         const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
         const PolicyLossTerms pl = PolicyLoss(ev.log_prob, a_logp[r].index_select(0, idx), a_adv[r].index_select(0, idx), ppo.clip);
         const torch::Tensor entropy = ev.entropy.mean();
-        const torch::Tensor loss = pl.loss - ppo.entropy_coef * entropy;
+        const torch::Tensor loss = pl.loss - entropy_coef * entropy;
         ts.forward_s += Since(t0);
         t0 = Clock::now();
         impl_->actor_opts[r]->zero_grad();
@@ -477,8 +494,9 @@ UpdateStats Learner::Update() {
   st.clip_fraction = n_terms ? sum_cf / n_terms : 0.0;
   st.value_loss = n_vterms ? sum_vl / n_vterms : 0.0;
   st.cost_value_loss = n_vterms ? sum_cvl / n_vterms : 0.0;
-  st.lr = ppo.lr;
-  st.critic_lr = ppo.critic_lr;
+  st.lr = ppo.lr * lr_scale;
+  st.critic_lr = ppo.critic_lr * lr_scale;
+  st.entropy_coef = entropy_coef;
 
   // consume the batch, bump the version
   counters_.transitions += pending_transitions_;

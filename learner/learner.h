@@ -30,7 +30,8 @@ struct UpdateStats {
                                    // costs (= collisions); what the multiplier is updated from
   double lagrange_multiplier = 0;  // lambda used in this update (0 unless cost_limit is set)
   double actor_grad_norm = 0, critic_grad_norm = 0;  // last minibatch, mean over networks
-  double lr = 0, critic_lr = 0;
+  double lr = 0, critic_lr = 0;  // the rates this update used (after lr_schedule)
+  double entropy_coef = 0;        // the entropy weight this update used (after entropy_schedule)
   int64_t batch_transitions = 0;
   int64_t batch_env_steps = 0;
   int64_t batch_episodes = 0;

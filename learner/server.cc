@@ -131,7 +131,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "cost,collisions,macro_actions_per_episode,episode_length,env_steps_per_second,"
                "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
                "clip_fraction,explained_variance,actor_grad_norm,critic_grad_norm,lr,batch_transitions,"
-               "batch_env_steps,update_s,wall_s,episode_cost,lagrange_multiplier,cost_value_loss,epochs\n";
+               "batch_env_steps,update_s,wall_s,episode_cost,lagrange_multiplier,cost_value_loss,epochs,"
+               "entropy_coef\n";
   }
 
   EventWriter events(sc.run_dir);
@@ -390,7 +391,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             << Fmt(st.explained_variance) << ',' << Fmt(st.actor_grad_norm) << ',' << Fmt(st.critic_grad_norm)
             << ',' << Fmt(st.lr) << ',' << st.batch_transitions << ',' << st.batch_env_steps << ','
             << Fmt(update_s) << ',' << Fmt(t) << ',' << Fmt(st.episode_cost) << ','
-            << Fmt(st.lagrange_multiplier) << ',' << Fmt(st.cost_value_loss) << ',' << st.epochs << '\n';
+            << Fmt(st.lagrange_multiplier) << ',' << Fmt(st.cost_value_loss) << ',' << st.epochs << ','
+            << Fmt(st.entropy_coef) << '\n';
     metrics.flush();
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;

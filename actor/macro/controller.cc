@@ -13,7 +13,8 @@ constexpr double kDirY[5] = {0, 0, 0, -1, 1};
 }  // namespace
 
 PrimitiveMove AxisAlternatingController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
-                                             int steps_taken, const AgentDynamics& dyn) const {
+                                             int steps_taken, const AgentDynamics& dyn,
+                                             std::span<const Neighbor>) const {
   PrimitiveMove m;
   // error of the rest point: where coasting from here would stop
   const double coast = dyn.dt_s / dyn.damping;
@@ -32,7 +33,7 @@ PrimitiveMove AxisAlternatingController::Act(const Vec2& target, const Vec2& pos
 }
 
 PrimitiveMove GreedyDiscreteController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
-                                            int, const AgentDynamics& dyn) const {
+                                            int, const AgentDynamics& dyn, std::span<const Neighbor>) const {
   PrimitiveMove m;
   double best = 0.0;
   const double keep = 1.0 - dyn.damping;
@@ -59,11 +60,31 @@ PrimitiveMove GreedyDiscreteController::Act(const Vec2& target, const Vec2& pos,
 }
 
 PrimitiveMove PdContinuousController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
-                                          int, const AgentDynamics&) const {
+                                          int, const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const {
   PrimitiveMove m;
   m.continuous = true;
-  const double ax = std::clamp(kp_ * (target.x - pos.x) - kd_ * vel.x, -1.0, 1.0);
-  const double ay = std::clamp(kp_ * (target.y - pos.y) - kd_ * vel.y, -1.0, 1.0);
+  double ux = std::clamp(kp_ * (target.x - pos.x) - kd_ * vel.x, -1.0, 1.0);
+  double uy = std::clamp(kp_ * (target.y - pos.y) - kd_ * vel.y, -1.0, 1.0);
+  if (avoid_radius_ > 0.0) {
+    // rest points: where each would stop if it coasted from now (as in axis_alternating)
+    const double coast = dyn.dt_s / dyn.damping;
+    for (const Neighbor& n : neighbors) {
+      const double dx = (pos.x + vel.x * coast) - (n.pos.x + n.vel.x * coast);
+      const double dy = (pos.y + vel.y * coast) - (n.pos.y + n.vel.y * coast);
+      const double d = std::sqrt(dx * dx + dy * dy);
+      const double depth = n.contact + avoid_radius_ - d;
+      if (depth <= 0.0) continue;
+      const double push = avoid_gain_ * depth / avoid_radius_;
+      if (d > 0.0) {
+        ux += push * dx / d;
+        uy += push * dy / d;
+      } else {
+        ux += push;
+      }
+    }
+  }
+  const double ax = std::clamp(ux, -1.0, 1.0);
+  const double ay = std::clamp(uy, -1.0, 1.0);
   m.box[0] = 0.0;
   m.box[1] = std::max(0.0, -ax);
   m.box[2] = std::max(0.0, ax);
@@ -79,7 +100,8 @@ std::unique_ptr<Controller> MakeController(const MacroConfig& config) {
     case ControllerKind::kGreedyDiscrete:
       return std::make_unique<GreedyDiscreteController>();
     case ControllerKind::kPdContinuous:
-      return std::make_unique<PdContinuousController>(config.pd_kp, config.pd_kd);
+      return std::make_unique<PdContinuousController>(config.pd_kp, config.pd_kd, config.avoid_radius,
+                                                      config.avoid_gain);
   }
   return nullptr;
 }

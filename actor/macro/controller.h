@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <span>
 
 #include "actor/env/world.h"
 #include "actor/macro/macro_config.h"
@@ -28,14 +29,22 @@ struct PrimitiveMove {
   double box[5] = {0, 0, 0, 0, 0};
 };
 
+// Another agent the moving agent could collide with (pd_continuous avoidance).
+struct Neighbor {
+  Vec2 pos;              // its position [world units]
+  Vec2 vel;              // its velocity [world units / s]
+  double contact = 0.0;  // the centre distance at which the two touch: the sum of the sizes
+};
+
 // A controller. Implementations are stateless and thread-compatible.
 class Controller {
  public:
   virtual ~Controller() = default;
   // The command for this step toward `target`, given position `pos`, velocity `vel` and the
-  // number of primitive steps this macro-action has already taken.
+  // number of primitive steps this macro-action has already taken. `neighbors`: the other agents
+  // it can collide with (only pd_continuous with avoidance looks at them).
   virtual PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
-                            const AgentDynamics& dyn) const = 0;
+                            const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const = 0;
 };
 
 // `axis_alternating` (the research's controller). MPE agents keep momentum, so the rule works on
@@ -54,7 +63,7 @@ class AxisAlternatingController final : public Controller {
   // `axis_tolerance` >= 0 [world units].
   explicit AxisAlternatingController(double axis_tolerance) : tol_(axis_tolerance) {}
   PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
-                    const AgentDynamics& dyn) const override;
+                    const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const override;
 
  private:
   double tol_;
@@ -68,19 +77,26 @@ class AxisAlternatingController final : public Controller {
 class GreedyDiscreteController final : public Controller {
  public:
   PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
-                    const AgentDynamics& dyn) const override;
+                    const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const override;
 };
 
 // `pd_continuous`: a = kp (target - pos) - kd vel per axis, clipped to [-1, 1], sent through the
 // continuous action path as box = [0, max(0, -a.x), max(0, a.x), max(0, -a.y), max(0, a.y)].
+// Avoidance (avoid_radius R > 0), on rest points (pos + vel dt / damping: where each agent would
+// stop if it coasted from now; MPE agents keep momentum): every neighbor whose rest point is
+// closer than its contact distance c + R to the agent's adds avoid_gain * (c + R - d) / R, along
+// the unit vector from its rest point to the agent's (d: their distance; at d = 0 along +x), to
+// the clipped a, which is then clipped again. The push grows linearly from 0 at clearance R to
+// avoid_gain at contact. R = 0 (default) ignores the neighbors.
 class PdContinuousController final : public Controller {
  public:
-  PdContinuousController(double kp, double kd) : kp_(kp), kd_(kd) {}
+  PdContinuousController(double kp, double kd, double avoid_radius = 0.0, double avoid_gain = 0.0)
+      : kp_(kp), kd_(kd), avoid_radius_(avoid_radius), avoid_gain_(avoid_gain) {}
   PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
-                    const AgentDynamics& dyn) const override;
+                    const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const override;
 
  private:
-  double kp_, kd_;
+  double kp_, kd_, avoid_radius_, avoid_gain_;
 };
 
 // The controller `config.controller` selects, with its parameters from `config`.

@@ -51,7 +51,7 @@ const std::vector<std::string>& MacroKeys() {
       "mode",          "controller",      "waypoint_mapping", "waypoint_scale", "waypoint_radius",
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
       "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd",
-      "observe_waypoints", "observe_time"};
+      "avoid_radius",  "avoid_gain",      "observe_waypoints", "observe_time"};
   return kKeys;
 }
 
@@ -77,6 +77,8 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"reward_source", c.reward_source == RewardSource::kOwn ? "own" : "team"},
           {"pd_kp", num(c.pd_kp)},
           {"pd_kd", num(c.pd_kd)},
+          {"avoid_radius", num(c.avoid_radius)},
+          {"avoid_gain", num(c.avoid_gain)},
           {"observe_waypoints", ObserveExtraName(c.observe_waypoints)},
           {"observe_time", ObserveExtraName(c.observe_time)}};
 }
@@ -96,6 +98,12 @@ void MacroConfig::Validate() const {
   if (!(gamma >= 0.0 && gamma <= 1.0)) bad("gamma must be in [0, 1]");
   if (!(pd_kp > 0.0 && std::isfinite(pd_kp))) bad("pd_kp must be > 0");
   if (!(pd_kd >= 0.0 && std::isfinite(pd_kd))) bad("pd_kd must be >= 0");
+  if (!(avoid_radius >= 0.0 && std::isfinite(avoid_radius))) bad("avoid_radius must be >= 0");
+  if (!(avoid_gain > 0.0 && std::isfinite(avoid_gain))) bad("avoid_gain must be > 0");
+  if (avoid_radius > 0.0 && (controller != ControllerKind::kPdContinuous || primitive)) {
+    bad("avoid_radius > 0 steers the pd_continuous controller (needs controller=pd_continuous and "
+        "mode=macro; allowed otherwise: avoid_radius=0)");
+  }
   if (observe_waypoints != ObserveExtra::kOff && primitive) {
     bad(std::string("observe_waypoints=") + ObserveExtraName(observe_waypoints) +
         " needs mode=macro (primitive agents have no waypoints; allowed with mode=primitive: off)");
@@ -147,6 +155,10 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
       c.pd_kp = ParseDouble(k, v, 1e-9, 1e6);
     } else if (k == "pd_kd") {
       c.pd_kd = ParseDouble(k, v, 0.0, 1e6);
+    } else if (k == "avoid_radius") {
+      c.avoid_radius = ParseDouble(k, v, 0.0, 1e6);
+    } else if (k == "avoid_gain") {
+      c.avoid_gain = ParseDouble(k, v, 1e-9, 1e6);
     } else if (k == "observe_waypoints") {
       c.observe_waypoints = ParseObserveExtra(k, v);
     } else if (k == "observe_time") {

@@ -47,6 +47,10 @@ struct MacroConfig {
   RewardSource reward_source = RewardSource::kOwn;
   double pd_kp = 3.0;             // pd_continuous proportional gain [action / world unit], > 0
   double pd_kd = 1.0;             // pd_continuous derivative gain [action / (world unit / s)], >= 0
+  // pd_continuous collision avoidance (controller.h): pushes away from other colliding agents
+  // closer than contact + avoid_radius, up to avoid_gain at contact. 0: off.
+  double avoid_radius = 0.0;      // [world units], >= 0; > 0 needs controller=pd_continuous
+  double avoid_gain = 2.0;        // [action units], > 0
   // Observation extras of each agent (docs/macro.md "Observation extras"):
   // observe_waypoints (macro only): per other moving agent (world order) [running, dx, dy,
   //   steps left / max_macro_steps], where (dx, dy) = its current waypoint - own position; all 0
@@ -62,7 +66,8 @@ struct MacroConfig {
 
 // Applies the macro keys of `kv` (mode, controller, waypoint_mapping, waypoint_scale,
 // waypoint_radius, reach_tolerance, axis_tolerance, max_macro_steps, comm_hold_steps,
-// macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd, observe_waypoints,
+// macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd, avoid_radius, avoid_gain,
+// observe_waypoints,
 // observe_time) to `config` and removes them from `kv`. Throws std::invalid_argument naming the
 // key on a bad value.
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);

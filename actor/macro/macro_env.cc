@@ -303,7 +303,18 @@ void MacroEnv::ApplyPrimitive(int i) {
   // macro: the controller's move plus the held comm symbol
   PrimitiveMove move;
   if (m.moves) {
-    move = controller_->Act(m.target, env_.state().pos[i], env_.state().vel[i], m.steps, m.dyn);
+    neighbors_.clear();
+    if (config_.avoid_radius > 0.0) {
+      const env::WorldSpec& w = env_.world();
+      if (w.entities[i].collide) {
+        for (int j = 0; j < w.num_agents; ++j) {
+          if (j == i || !w.entities[j].collide) continue;
+          neighbors_.push_back(
+              Neighbor{env_.state().pos[j], env_.state().vel[j], w.entities[i].size + w.entities[j].size});
+        }
+      }
+    }
+    move = controller_->Act(m.target, env_.state().pos[i], env_.state().vel[i], m.steps, m.dyn, neighbors_);
   }
   if (!move.continuous) {
     const int64_t index = m.moves ? move.move + (m.speaks ? 5 * m.symbol : 0) : m.symbol;

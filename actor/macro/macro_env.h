@@ -145,6 +145,7 @@ class MacroEnv {
   std::vector<double> step_rewards_, step_costs_, team_sum_;
   std::vector<int> team_of_, team_size_;
   std::vector<double> box_;         // scratch continuous primitive action
+  std::vector<Neighbor> neighbors_;  // scratch: the agents a pd_continuous controller avoids
   EpisodeStats episode_, last_episode_;
   std::function<void(const StepRecord&)> observer_;
 };

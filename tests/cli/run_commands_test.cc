@@ -55,6 +55,12 @@ TEST(TrainCommandTest, BadKeysAndValuesNameTheKey) {
   r = RunCli("train --dry-run num_envs=0");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("num_envs"), std::string::npos);
+  r = RunCli("train --dry-run lr_schedule=linear env_steps=0");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("lr_schedule=linear runs over the env_steps budget"), std::string::npos) << r.output;
+  r = RunCli("train --dry-run entropy_schedule=linear env_steps=1000");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("entropy_schedule=linear\n"), std::string::npos) << r.output;
 }
 
 TEST(DeployTest, ComposeFileValidates) {

@@ -312,6 +312,69 @@ TEST(LearnerTest, TargetKlStopsTheEpochsOnceThePolicyHasMovedThatFar) {
   EXPECT_GT(st.approx_kl, 0.0);
 }
 
+TEST(LearnerTest, LinearSchedulesScaleTheRatesAndTheEntropyWeightByTheBudgetLeft) {
+  CostBandit bandit;
+  LearnerConfig lc = BanditConfig(-1.0);
+  lc.ppo.entropy_coef = 0.02;
+  lc.ppo.lr_schedule = "linear";
+  lc.ppo.entropy_schedule = "linear";
+  lc.schedule_env_steps = 512;  // two batches of 256 one-step episodes
+  Learner l(bandit.task, lc);
+  LearnerConfig constant_lc = BanditConfig(-1.0);
+  constant_lc.ppo.entropy_coef = 0.02;
+  Learner constant(bandit.task, constant_lc);
+  // first batch: nothing used yet, so the start values, and the same update as without schedules
+  CostBandit::Collect(l, 256);
+  CostBandit::Collect(constant, 256);
+  UpdateStats st = l.Update();
+  const UpdateStats cst = constant.Update();
+  EXPECT_EQ(st.lr, lc.ppo.lr);
+  EXPECT_EQ(st.critic_lr, lc.ppo.critic_lr);
+  EXPECT_EQ(st.entropy_coef, 0.02);
+  EXPECT_EQ(cst.lr, lc.ppo.lr);
+  EXPECT_EQ(l.ExportWeights().params, constant.ExportWeights().params);
+  // second batch: half the budget used
+  CostBandit::Collect(l, 256);
+  st = l.Update();
+  EXPECT_DOUBLE_EQ(st.lr, 0.5 * lc.ppo.lr);
+  EXPECT_DOUBLE_EQ(st.critic_lr, 0.5 * lc.ppo.critic_lr);
+  EXPECT_DOUBLE_EQ(st.entropy_coef, 0.01);
+  // past the budget: rate 0, so Adam leaves every weight where it was
+  const auto before = l.ExportWeights().params;
+  CostBandit::Collect(l, 256);
+  st = l.Update();
+  EXPECT_EQ(st.lr, 0.0);
+  EXPECT_EQ(st.entropy_coef, 0.0);
+  EXPECT_EQ(l.ExportWeights().params, before);
+  // no budget: a linear schedule keeps the start values
+  lc.schedule_env_steps = 0;
+  Learner unbounded(bandit.task, lc);
+  CostBandit::Collect(unbounded, 256);
+  EXPECT_EQ(unbounded.Update().lr, lc.ppo.lr);
+}
+
+TEST(LearnerConfigTest, ScheduleKeysParseRoundTripAndNameWhatIsAllowed) {
+  LearnerConfig c;
+  EXPECT_EQ(c.ppo.lr_schedule, "constant");
+  common::KeyValues kv = {{"lr_schedule", "linear"}, {"entropy_schedule", "linear"}};
+  ApplyLearnerOverrides(kv, c);
+  EXPECT_TRUE(kv.empty());
+  common::KeyValues saved = LearnerConfigToKeyValues(c);
+  EXPECT_EQ(saved.at("lr_schedule"), "linear");
+  LearnerConfig back;
+  ApplyLearnerOverrides(saved, back);
+  EXPECT_EQ(back.ppo.lr_schedule, "linear");
+  EXPECT_EQ(back.ppo.entropy_schedule, "linear");
+  kv = {{"lr_schedule", "cosine"}};
+  try {
+    ApplyLearnerOverrides(kv, c);
+    ADD_FAILURE() << "cosine is not a schedule";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("lr_schedule"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("constant"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LagrangianTest, TheMultiplierFollowsTheMeasuredCostAndStaysNonNegative) {
   CostBandit bandit;
   LearnerConfig lc = BanditConfig(0.1);

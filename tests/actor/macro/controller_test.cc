@@ -15,7 +15,7 @@ TEST(AxisAlternatingControllerTest, AlternatesAxesAndSkipsFinishedOnes) {
   const Vec2 target{3, 5};
   std::vector<int> moves;
   for (int step = 0; step < 6; ++step) {
-    const int m = c.Act(target, pos, Vec2{}, step, dyn).move;
+    const int m = c.Act(target, pos, Vec2{}, step, dyn, {}).move;
     moves.push_back(m);
     if (m == 1) pos.x -= 1;
     if (m == 2) pos.x += 1;
@@ -28,30 +28,64 @@ TEST(AxisAlternatingControllerTest, AlternatesAxesAndSkipsFinishedOnes) {
 
 TEST(AxisAlternatingControllerTest, TurnsBackAfterOvershoot) {
   AxisAlternatingController c(0.1);
-  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{0.5, 0}, Vec2{}, 0, AgentDynamics{}).move, 1);
-  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{-0.5, 0}, Vec2{}, 0, AgentDynamics{}).move, 2);
-  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{0, -0.5}, Vec2{}, 0, AgentDynamics{}).move, 4);
+  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{0.5, 0}, Vec2{}, 0, AgentDynamics{}, {}).move, 1);
+  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{-0.5, 0}, Vec2{}, 0, AgentDynamics{}, {}).move, 2);
+  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{0, -0.5}, Vec2{}, 0, AgentDynamics{}, {}).move, 4);
 }
 
 TEST(GreedyDiscreteControllerTest, BrakesWhenMovingTowardTheTargetFastEnough) {
   GreedyDiscreteController c;
   AgentDynamics dyn;
   // at rest, far left of the target: accelerate right
-  EXPECT_EQ(c.Act(Vec2{1, 0}, Vec2{0, 0}, Vec2{}, 0, dyn).move, 2);
+  EXPECT_EQ(c.Act(Vec2{1, 0}, Vec2{0, 0}, Vec2{}, 0, dyn, {}).move, 2);
   // fast toward a target just ahead: pushing away (-x) brakes best
-  EXPECT_EQ(c.Act(Vec2{0.15, 0}, Vec2{0, 0}, Vec2{1.0, 0}, 0, dyn).move, 1);
+  EXPECT_EQ(c.Act(Vec2{0.15, 0}, Vec2{0, 0}, Vec2{1.0, 0}, 0, dyn, {}).move, 1);
   // on target and at rest: no-op
-  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{0, 0}, Vec2{}, 0, dyn).move, 0);
+  EXPECT_EQ(c.Act(Vec2{0, 0}, Vec2{0, 0}, Vec2{}, 0, dyn, {}).move, 0);
 }
 
 TEST(PdContinuousControllerTest, OutputIsClippedToTheActionBox) {
   PdContinuousController c(3.0, 1.0);
-  const PrimitiveMove m = c.Act(Vec2{10, -10}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{});
+  const PrimitiveMove m = c.Act(Vec2{10, -10}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{}, {});
   EXPECT_TRUE(m.continuous);
   EXPECT_EQ(m.box[2], 1.0);
   EXPECT_EQ(m.box[1], 0.0);
   EXPECT_EQ(m.box[3], 1.0);
   EXPECT_EQ(m.box[4], 0.0);
+}
+
+TEST(PdContinuousControllerTest, AvoidancePushesAwayFromNeighborsWithinTheRadiusByHand) {
+  // kp 3, kd 1; target (0.2, 0) from rest at the origin: u = (0.6, 0) before any push
+  const PdContinuousController plain(3.0, 1.0);
+  const PdContinuousController avoiding(3.0, 1.0, 0.2, 2.0);
+  // ahead at d 0.4, contact 0.3: depth 0.1, push 2 * 0.1 / 0.2 = 1 along -x: u.x = -0.4.
+  // above at d 0.45: depth 0.05, push 0.5 along -y. Beyond contact + radius (0.5): nothing.
+  const std::vector<Neighbor> near = {{Vec2{0.4, 0.0}, Vec2{}, 0.3}, {Vec2{0.0, 0.45}, Vec2{}, 0.3}, {Vec2{-0.5, 0.0}, Vec2{}, 0.3}};
+  const PrimitiveMove m = avoiding.Act(Vec2{0.2, 0}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{}, near);
+  EXPECT_NEAR(m.box[1], 0.4, 1e-12);
+  EXPECT_EQ(m.box[2], 0.0);
+  EXPECT_NEAR(m.box[3], 0.5, 1e-12);
+  EXPECT_EQ(m.box[4], 0.0);
+  // without a radius, or without neighbors in range, it is the plain controller
+  const PrimitiveMove p = plain.Act(Vec2{0.2, 0}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{}, near);
+  EXPECT_NEAR(p.box[2], 0.6, 1e-12);
+  EXPECT_EQ(p.box[1], 0.0);
+  const std::vector<Neighbor> far = {{Vec2{0.5, 0.0}, Vec2{}, 0.3}};
+  const PrimitiveMove f = avoiding.Act(Vec2{0.2, 0}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{}, far);
+  for (int d = 0; d < 5; ++d) EXPECT_EQ(f.box[d], p.box[d]);
+  // rest points: at 1 unit/s toward a neighbor 0.8 ahead, the agent would coast 0.1 / 0.25 = 0.4
+  // further, to 0.4 from it: depth 0.1, push 1 back; at rest it ignores that neighbor
+  const std::vector<Neighbor> ahead = {{Vec2{0.8, 0.0}, Vec2{}, 0.3}};
+  const PrimitiveMove moving = avoiding.Act(Vec2{0.2, 0}, Vec2{0, 0}, Vec2{1.0, 0}, 0, AgentDynamics{}, ahead);
+  // PD: 3 * 0.2 - 1 * 1 = -0.4; push -1: -1.4, clipped to -1
+  EXPECT_EQ(moving.box[1], 1.0);
+  const PrimitiveMove moving_plain = plain.Act(Vec2{0.2, 0}, Vec2{0, 0}, Vec2{1.0, 0}, 0, AgentDynamics{}, ahead);
+  EXPECT_NEAR(moving_plain.box[1], 0.4, 1e-12);
+  const PrimitiveMove resting = avoiding.Act(Vec2{0.2, 0}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{}, ahead);
+  EXPECT_NEAR(resting.box[2], 0.6, 1e-12);
+  // a neighbor on top of the agent: the full push along +x (then clipped)
+  const std::vector<Neighbor> same = {{Vec2{0.0, 0.0}, Vec2{}, 0.3}};
+  EXPECT_EQ(avoiding.Act(Vec2{0, 0}, Vec2{0, 0}, Vec2{}, 0, AgentDynamics{}, same).box[2], 1.0);
 }
 
 // Every controller reaches a reachable waypoint in simple (no collisions) within a step bound.

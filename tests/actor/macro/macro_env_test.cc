@@ -78,7 +78,8 @@ MacroConfig ConfigFor(const std::string& mode) {
   MacroConfig c;
   c.sync = mode == "sync";
   c.primitive = mode == "primitive" || mode == "primitive_continuous";
-  if (mode == "pd") c.controller = ControllerKind::kPdContinuous;
+  if (mode == "pd" || mode == "pd_avoid") c.controller = ControllerKind::kPdContinuous;
+  if (mode == "pd_avoid") c.avoid_radius = 0.2;
   if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
   if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
   if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
@@ -150,7 +151,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "greedy", "extras", "critic_extras"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras"}) {
       cases.push_back({s, m});
     }
   }
@@ -372,18 +373,39 @@ TEST(MacroEnvTest, TerminalFlushEmitsEveryUnfinishedMacroActionOnce) {
   EXPECT_EQ(e.episode_id(), 1);
 }
 
+// Collisions (step, agent pair contacts) of one simple_spread episode in which agents 1 and 2
+// swap sides on nearly the same line, through the pd_continuous controller with absolute
+// waypoints; agent 0 stays out of their way. Every decision repeats the agent's target.
+int64_t CollisionsOfAHeadOnSwap(double avoid_radius) {
+  MacroConfig c;
+  c.controller = ControllerKind::kPdContinuous;
+  c.max_macro_steps = 1000;
+  c.avoid_radius = avoid_radius;
+  MacroEnv e("simple_spread", Params("simple_spread"), c, 0);
+  env::WorldState s = e.env().state();
+  s.pos[0] = {0.0, 0.9};
+  s.pos[1] = {-0.6, 0.0};
+  s.pos[2] = {0.6, 0.1};
+  e.ResetToState(s);
+  const std::vector<std::vector<float>> targets = {{0.0f, 0.9f}, {0.6f, 0.0f}, {-0.6f, 0.1f}};
+  common::TransitionBatch out;
+  for (;;) {
+    for (int i : e.deciding()) e.SetAction(i, targets[i]);
+    out.Clear();
+    if (e.Advance(out).episode_ended) return e.last_episode().collisions;
+  }
+}
+
+TEST(MacroEnvTest, AvoidanceStopsAHeadOnCollisionThatThePlainPdControllerHas) {
+  EXPECT_GT(CollisionsOfAHeadOnSwap(0.0), 0) << "without avoidance the two agents touch";
+  EXPECT_EQ(CollisionsOfAHeadOnSwap(0.2), 0);
+}
+
 TEST(MacroEnvTest, SpreadCollisionsMoveFromRewardToCost) {
   MacroConfig split;
   split.primitive = true;
   MacroConfig kept = split;
   kept.collision_in_reward = true;
-  env::ScenarioParams p = Params("simple_spread");
-  // agents 0 and 1 overlap at reset
-  for (const MacroConfig& c : {split, kept}) {
-    MacroEnv e("simple_spread", p, c, 2);
-    env::WorldState s = e.env().state();
-    (void)s;
-  }
   const Recorded a = RunEpisodes("simple_spread", split, 30, 1);
   const Recorded b = RunEpisodes("simple_spread", kept, 30, 1);
   double cost = 0.0;
@@ -502,6 +524,23 @@ TEST(MacroConfigTest, OverridesAreParsedAndBadValuesNamed) {
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("mode=macro"), std::string::npos);
+  }
+  common::KeyValues avoid = {{"controller", "pd_continuous"}, {"avoid_radius", "0.2"}, {"avoid_gain", "3"}};
+  MacroConfig a;
+  ApplyMacroOverrides(avoid, a);
+  EXPECT_EQ(a.avoid_radius, 0.2);
+  EXPECT_EQ(a.avoid_gain, 3.0);
+  common::KeyValues saved = MacroConfigToKeyValues(a);
+  MacroConfig back;
+  ApplyMacroOverrides(saved, back);
+  EXPECT_EQ(back.avoid_radius, 0.2);
+  common::KeyValues axis_avoid = {{"avoid_radius", "0.2"}};
+  try {
+    MacroConfig p;
+    ApplyMacroOverrides(axis_avoid, p);
+    FAIL() << "the default controller does not avoid";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("controller=pd_continuous"), std::string::npos) << e.what();
   }
 }
 
