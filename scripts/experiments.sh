@@ -50,6 +50,10 @@ EXPERIMENTS=(
   "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
   "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
   "spread_macro_cost2|configs/simple_spread_macro.conf|2000000|cost_limit=2"
+  # the PD controller steering clear of the other agents (avoid_radius, docs/macro.md), alone
+  # and under the same cost limit
+  "spread_macro_avoid|configs/simple_spread_macro.conf|2000000|avoid_radius=0.2"
+  "spread_macro_avoid_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_radius=0.2 cost_limit=0.5"
 )
 
 if [ "$report_only" -eq 0 ]; then
@@ -79,6 +83,7 @@ PLOTS=(
   "simple|simple_macro simple_primitive|eval_return train_return"
   "spread_cost|spread_macro spread_macro_cost0.5|eval_team_return collisions"
   "spread_lagrange|spread_macro_cost0.5|lagrange_multiplier episode_cost"
+  "spread_avoid|spread_macro spread_macro_avoid spread_macro_cost0.5 spread_macro_avoid_cost0.5|eval_team_return collisions"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

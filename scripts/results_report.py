@@ -103,6 +103,7 @@ def main():
                       for t in seeds[0]["eval"].get("team_returns", {})},
             "score": None, "reach07": None, "cost_limit": kv.get("cost_limit", "none"),
             "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
+            "avoid": kv.get("avoid_radius", "0"),  # runs before avoidance existed: off
         }
         if anchor:
             row["score"] = (m - anchor["random"]) / (anchor["oracle"] - anchor["random"])
@@ -149,27 +150,37 @@ def main():
              and r["name"].startswith("spread_macro")]
     cost_lines = []
     if any(r["cost_limit"] != "none" for r in trade):
-        trade.sort(key=lambda r: float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"]))
+        trade.sort(key=lambda r: (float(r["avoid"]), float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"])))
         cost_lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
                   "`cost_limit` = allowed collisions per episode; collisions and score from the same 100 "
-                  "deterministic evaluation episodes per seed; lambda = the Lagrange multiplier at the last update.",
-                  "", "| experiment | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
-                  "|---|---|---|---|---|---|"]
+                  "deterministic evaluation episodes per seed; lambda = the Lagrange multiplier at the last update; "
+                  "avoid_radius > 0: the PD controller steers clear of the other agents (docs/macro.md).",
+                  "", "| experiment | avoid_radius | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
+                  "|---|---|---|---|---|---|---|"]
         for r in trade:
-            cost_lines.append("| %s | %s | %d | %.2f | %.3f | %.3f |" % (r["name"], r["cost_limit"], r["seeds"], r["collisions"],
-                                                                r["score"], r["lagrange"]))
-        dat = os.path.join(img, "results_tradeoff.dat")
-        with open(dat, "w") as f:
-            for r in trade:
-                f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
+            cost_lines.append("| %s | %s | %s | %d | %.2f | %.3f | %.3f |" % (
+                r["name"], r["avoid"], r["cost_limit"], r["seeds"], r["collisions"], r["score"], r["lagrange"]))
+        # one curve per controller setting
+        groups = sorted({r["avoid"] for r in trade}, key=float)
+        dats, plots = [], []
         png = os.path.join(img, "results_spread_cost_tradeoff.png")
+        for k, g in enumerate(groups):
+            dat = os.path.join(img, "results_tradeoff_%d.dat" % k)
+            with open(dat, "w") as f:
+                for r in trade:
+                    if r["avoid"] == g:
+                        f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
+            dats.append(dat)
+            title = "avoid_radius=%s" % g if float(g) > 0 else "plain PD"
+            plots.append("'%s' using 1:2 with linespoints pt 7 title '%s', '' using 1:2:3 with labels offset 1,1 notitle"
+                         % (dat, title))
         script = ("set terminal pngcairo noenhanced size 800,500; set output '%s'; set title 'simple_spread macro: score vs "
                   "collisions over cost_limit (labels)'; set xlabel 'collisions / episode (eval)'; set ylabel "
-                  "'normalized score (eval)'; set grid; plot '%s' using 1:2 with linespoints pt 7 notitle, "
-                  "'' using 1:2:3 with labels offset 1,1 notitle" % (png, dat))
+                  "'normalized score (eval)'; set grid; set key bottom right; plot %s" % (png, ", ".join(plots)))
         if os.system("gnuplot -e \"%s\" 2>/dev/null" % script) != 0:
             print("results_report: gnuplot failed for the trade-off plot", file=sys.stderr)
-        os.remove(dat)
+        for dat in dats:
+            os.remove(dat)
     lines += ["", "Plots (mean and band over seeds, against env steps):", ""]
     for f in sorted(glob.glob(os.path.join(img, "results_*.png"))):
         lines.append("![%s](%s)" % (os.path.basename(f)[:-4], os.path.relpath(f, os.path.dirname(out_md))))
