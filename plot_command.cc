@@ -64,6 +64,17 @@ Curve ReadCurve(const fs::path& run, const std::string& x, const std::string& na
   return c;
 }
 
+// A config value as a label shows it: numbers in their shortest round form (config.txt writes
+// doubles with 17 digits, 0.2 as 0.20000000000000001), anything else as it is.
+std::string ShortNumber(const std::string& v) {
+  char* end = nullptr;
+  const double d = std::strtod(v.c_str(), &end);
+  if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(d)) return v;
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", d);
+  return buf;
+}
+
 // The run's settings without those that differ between seeds of one experiment.
 common::KeyValues GroupKey(const fs::path& run) {
   common::KeyValues kv;
@@ -121,7 +132,7 @@ int RunPlot(const PlotFlags& f) {
       }
       if (!differs || k == "env_steps" || k == "updates") continue;
       std::string& part = (k == "scenario" || k == "mode" || k == "cost_limit") ? first : rest;
-      part += (part.empty() ? "" : " ") + k + "=" + v;
+      part += (part.empty() ? "" : " ") + k + "=" + ShortNumber(v);
     }
     std::string label = first + (first.empty() || rest.empty() ? "" : " ") + rest;
     constexpr size_t kMaxLabel = 90;
@@ -177,6 +188,7 @@ int RunPlot(const PlotFlags& f) {
   fs::remove_all(tmp);
   if (rc != 0) throw std::runtime_error("gnuplot failed (exit " + std::to_string(rc) + ")");
   std::printf("wrote %s (%zu curves from %zu runs)\n", f.out.c_str(), groups.size(), f.runs.size());
+  for (const std::string& l : labels) std::printf("  %s\n", l.c_str());
   return 0;
 }
 

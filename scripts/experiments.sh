@@ -45,15 +45,16 @@ EXPERIMENTS=(
   "adversary_primitive|configs/simple_adversary_primitive.conf|2000000|"
   "tag_macro|configs/simple_tag_macro.conf|2000000|"
   "tag_primitive|configs/simple_tag_primitive.conf|2000000|"
-  # PPO-Lagrangian on simple_spread macro: the target limit, then more points of the trade-off
+  # PPO-Lagrangian on simple_spread macro: the target limit, and with a stronger avoidance push
   "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
-  "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
-  "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
-  "spread_macro_cost2|configs/simple_spread_macro.conf|2000000|cost_limit=2"
-  # the PD controller steering clear of the other agents (avoid_radius, docs/macro.md), alone
-  # and under the same cost limit
-  "spread_macro_avoid|configs/simple_spread_macro.conf|2000000|avoid_radius=0.2"
-  "spread_macro_avoid_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_radius=0.2 cost_limit=0.5"
+  "spread_macro_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_gain=4 cost_limit=0.5"
+  # the plain PD controller (no collision avoidance: the config before session 5), alone and over
+  # cost limits (the trade-off curve)
+  "spread_macro_plain|configs/simple_spread_macro.conf|2000000|avoid_radius=0"
+  "spread_macro_plain_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=0.5"
+  "spread_macro_plain_cost0.25|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=0.25"
+  "spread_macro_plain_cost1|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=1"
+  "spread_macro_plain_cost2|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=2"
 )
 
 if [ "$report_only" -eq 0 ]; then
@@ -81,9 +82,9 @@ PLOTS=(
   "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
   "reference|reference_macro reference_primitive|eval_team_return team_return macro_actions_per_episode"
   "simple|simple_macro simple_primitive|eval_return train_return"
-  "spread_cost|spread_macro spread_macro_cost0.5|eval_team_return collisions"
-  "spread_lagrange|spread_macro_cost0.5|lagrange_multiplier episode_cost"
-  "spread_avoid|spread_macro spread_macro_avoid spread_macro_cost0.5 spread_macro_avoid_cost0.5|eval_team_return collisions"
+  "spread_cost|spread_macro spread_macro_cost0.5 spread_macro_gain4_cost0.5|eval_team_return collisions"
+  "spread_lagrange|spread_macro_cost0.5 spread_macro_gain4_cost0.5|lagrange_multiplier episode_cost"
+  "spread_avoid|spread_macro spread_macro_plain spread_macro_cost0.5 spread_macro_plain_cost0.5|eval_team_return collisions"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

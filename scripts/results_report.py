@@ -103,7 +103,9 @@ def main():
                       for t in seeds[0]["eval"].get("team_returns", {})},
             "score": None, "reach07": None, "cost_limit": kv.get("cost_limit", "none"),
             "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
-            "avoid": kv.get("avoid_radius", "0"),  # runs before avoidance existed: off
+            # the controller's avoidance (runs from before it existed: off)
+            "avoid": "off" if float(kv.get("avoid_radius", "0")) == 0 else
+                     "radius %g gain %g" % (float(kv["avoid_radius"]), float(kv.get("avoid_gain", "2"))),
         }
         if anchor:
             row["score"] = (m - anchor["random"]) / (anchor["oracle"] - anchor["random"])
@@ -150,18 +152,19 @@ def main():
              and r["name"].startswith("spread_macro")]
     cost_lines = []
     if any(r["cost_limit"] != "none" for r in trade):
-        trade.sort(key=lambda r: (float(r["avoid"]), float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"])))
+        trade.sort(key=lambda r: (r["avoid"] != "off", r["avoid"],
+                                  float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"])))
         cost_lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
                   "`cost_limit` = allowed collisions per episode; collisions and score from the same 100 "
                   "deterministic evaluation episodes per seed; lambda = the Lagrange multiplier at the last update; "
-                  "avoid_radius > 0: the PD controller steers clear of the other agents (docs/macro.md).",
-                  "", "| experiment | avoid_radius | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
+                  "avoidance: the PD controller steers clear of the other agents (avoid_radius, avoid_gain; docs/macro.md).",
+                  "", "| experiment | avoidance | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
                   "|---|---|---|---|---|---|---|"]
         for r in trade:
             cost_lines.append("| %s | %s | %s | %d | %.2f | %.3f | %.3f |" % (
                 r["name"], r["avoid"], r["cost_limit"], r["seeds"], r["collisions"], r["score"], r["lagrange"]))
         # one curve per controller setting
-        groups = sorted({r["avoid"] for r in trade}, key=float)
+        groups = sorted({r["avoid"] for r in trade}, key=lambda g: (g != "off", g))
         dats, plots = [], []
         png = os.path.join(img, "results_spread_cost_tradeoff.png")
         for k, g in enumerate(groups):
@@ -171,7 +174,7 @@ def main():
                     if r["avoid"] == g:
                         f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
             dats.append(dat)
-            title = "avoid_radius=%s" % g if float(g) > 0 else "plain PD"
+            title = "plain PD" if g == "off" else "avoiding PD, " + g
             plots.append("'%s' using 1:2 with linespoints pt 7 title '%s', '' using 1:2:3 with labels offset 1,1 notitle"
                          % (dat, title))
         script = ("set terminal pngcairo noenhanced size 800,500; set output '%s'; set title 'simple_spread macro: score vs "

@@ -27,9 +27,9 @@ TEST(PlotCommandTest, DrawsOneBandPerConfigIntoAPng) {
   if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) GTEST_SKIP() << "gnuplot not installed";
   const fs::path dir = fs::temp_directory_path() / ("plot_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  FakeRun(dir / "m1", "macro", 1, 2.0);
-  FakeRun(dir / "m2", "macro", 2, 2.0);
-  FakeRun(dir / "p1", "primitive", 1, 0.5);
+  FakeRun(dir / "m1", "macro", 1, 2.0, "lr=0.001\n");
+  FakeRun(dir / "m2", "macro", 2, 2.0, "lr=0.001\n");
+  FakeRun(dir / "p1", "primitive", 1, 0.5, "lr=0.00069999999999999999\n");
   // a newer binary's config.txt names a setting the older ones lack: still the same experiment
   FakeRun(dir / "m3", "macro", 3, 2.0, "cost_limit=none\n");
   const fs::path out = dir / "curves.png";
@@ -37,6 +37,9 @@ TEST(PlotCommandTest, DrawsOneBandPerConfigIntoAPng) {
                                  (dir / "p1").string() + " " + (dir / "m3").string() + " --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("2 curves from 4 runs"), std::string::npos) << r.output;
+  // each curve's label: what differs, numbers in short form
+  EXPECT_NE(r.output.find("mode=macro lr=0.001 (3 runs)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("mode=primitive lr=0.0007 (1 run)"), std::string::npos) << r.output;
   std::ifstream png(out, std::ios::binary);
   char sig[8] = {};
   png.read(sig, 8);
