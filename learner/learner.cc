@@ -1,8 +1,10 @@
 #include "learner/learner.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
 #include <cmath>
 #include <future>
 #include <map>
@@ -233,6 +235,60 @@ double CriticStep(common::Critic& critic, torch::optim::Adam& opt, ValueNorm& no
 
 }  // namespace
 
+// Runs `chain_steps[k]` steps of each chain k on `threads` threads (the caller's included): the
+// steps of one chain run in order, one at a time; steps of different chains run at once. A free
+// thread takes the next step of the idle chain with the most work left (steps left x
+// `step_cost[k]`), so the longest chain never waits behind the short ones. Rethrows the first
+// exception a step threw, after every thread has stopped.
+void RunChains(const std::vector<int64_t>& chain_steps, const std::vector<double>& step_cost, int threads,
+               const std::function<void(size_t, int64_t)>& step) {
+  const size_t n = chain_steps.size();
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<int64_t> next(n, 0);
+  std::vector<char> busy(n, 0);
+  int64_t left = std::accumulate(chain_steps.begin(), chain_steps.end(), int64_t{0});
+  std::exception_ptr error;
+  const auto work = [&] {
+    std::unique_lock<std::mutex> lock(mu);
+    for (;;) {
+      if (error || left == 0) return;
+      size_t best = n;
+      double best_work = -1.0;
+      for (size_t k = 0; k < n; ++k) {
+        if (busy[k] || next[k] >= chain_steps[k]) continue;
+        const double w = static_cast<double>(chain_steps[k] - next[k]) * step_cost[k];
+        if (w > best_work) best = k, best_work = w;
+      }
+      if (best == n) {  // every chain with steps left is running: wait for one to finish
+        cv.wait(lock);
+        continue;
+      }
+      busy[best] = 1;
+      const int64_t s = next[best];
+      lock.unlock();
+      std::exception_ptr failed;
+      try {
+        step(best, s);
+      } catch (...) {
+        failed = std::current_exception();
+      }
+      lock.lock();
+      busy[best] = 0;
+      ++next[best];
+      --left;
+      if (failed && !error) error = failed;
+      cv.notify_all();
+    }
+  };
+  const int64_t most = std::min<int64_t>(threads, static_cast<int64_t>(n));
+  std::vector<std::future<void>> helpers;
+  for (int64_t h = 1; h < most; ++h) helpers.push_back(std::async(std::launch::async, work));
+  work();
+  for (std::future<void>& f : helpers) f.get();
+  if (error) std::rethrow_exception(error);
+}
+
 UpdateStats Learner::Update() {
   if (pending_.empty()) throw std::logic_error("Learner::Update with no pending episodes");
   const PpoConfig& ppo = config_.ppo;
@@ -376,117 +432,136 @@ UpdateStats Learner::Update() {
   if (constrained) CriticTargets(critic_rows, cost_values, cost_ret, cc_old, cc_ret);
   st.assembly_s = Since(t_assembly);
 
-  // PPO epochs over minibatches
+  // PPO epochs over minibatches. Each network (every actor role, every critic, every cost
+  // critic) is a chain of minibatch steps that must run in order; different networks share no
+  // network, optimizer, ValueNorm or random draw (the permutations are drawn before), so
+  // `update_threads` threads run the chains side by side (RunChains) and the result is the same
+  // bit for bit with any thread count. Figures are summed afterwards in (epoch, minibatch, chain)
+  // order. With target_kl the chains meet after every epoch (its KL decides whether the next
+  // runs); without, they run through all epochs with no barrier.
+  std::vector<MinibatchTask> chains;  // actors first
+  for (int r = 0; r < n_roles; ++r) {
+    if (a_in[r].defined()) chains.emplace_back(MinibatchTask::kActor, r);
+  }
+  for (int c = 0; c < n_critics; ++c) {
+    if (!c_old[c].defined()) continue;
+    chains.emplace_back(MinibatchTask::kCritic, c);
+    if (constrained) chains.emplace_back(MinibatchTask::kCostCritic, c);
+  }
+  const auto rows_of = [&](const MinibatchTask& t) {
+    return t.kind == MinibatchTask::kActor ? a_in[t.index].size(0) : c_old[t.index].size(0);
+  };
+  const int n_mb = ppo.num_minibatches;
+  std::vector<std::vector<torch::Tensor>> a_perm(ppo.ppo_epochs), c_perm(ppo.ppo_epochs);
+  // results[(epoch * n_mb + mb) * chains + k]
+  std::vector<MinibatchTask> results;
+  results.reserve(static_cast<size_t>(ppo.ppo_epochs) * n_mb * chains.size());
+  for (int e = 0; e < ppo.ppo_epochs; ++e) {
+    for (int mb = 0; mb < n_mb; ++mb) results.insert(results.end(), chains.begin(), chains.end());
+  }
+  const auto run_step = [&](MinibatchTask& task, int epoch, int mb) {
+    const bool actor = task.kind == MinibatchTask::kActor;
+    const int64_t n = rows_of(task);
+    const int64_t lo = n * mb / n_mb, hi = n * (mb + 1) / n_mb;
+    if (hi <= lo) return;
+    task.ran = true;
+    UpdateStats& ts = task.stats;
+    if (!actor) {
+      const int c = task.index;
+      const torch::Tensor idx = c_perm[epoch][c].slice(0, lo, hi);
+      const torch::Tensor in = critic_in[c].index_select(0, idx);
+      if (task.kind == MinibatchTask::kCritic) {
+        task.loss = CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
+                               c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), ts, &task.grad_norm);
+      } else {
+        task.loss = CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo, in,
+                               cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), ts, &task.grad_norm);
+      }
+      return;
+    }
+    const int r = task.index;
+    const torch::Tensor idx = a_perm[epoch][r].slice(0, lo, hi);
+    Clock::time_point t0 = Clock::now();
+    const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
+    const PolicyLossTerms pl = PolicyLoss(ev.log_prob, a_logp[r].index_select(0, idx), a_adv[r].index_select(0, idx), ppo.clip);
+    const torch::Tensor entropy = ev.entropy.mean();
+    const torch::Tensor loss = pl.loss - entropy_coef * entropy;
+    ts.forward_s += Since(t0);
+    t0 = Clock::now();
+    impl_->actor_opts[r]->zero_grad();
+    loss.backward();
+    ts.backward_s += Since(t0);
+    t0 = Clock::now();
+    task.grad_norm = GradNorm(policy_->actor(r)->parameters(), ppo.max_grad_norm);
+    impl_->actor_opts[r]->step();
+    ts.optimizer_s += Since(t0);
+    task.loss = pl.loss.item<double>();
+    task.entropy = entropy.item<double>();
+    task.approx_kl = pl.approx_kl.item<double>();
+    task.clip_fraction = pl.clip_fraction.item<double>();
+  };
+
   double sum_pl = 0, sum_vl = 0, sum_cvl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
   int n_terms = 0, n_vterms = 0;
-  for (int epoch = 0; epoch < ppo.ppo_epochs; ++epoch) {
-    const double kl_before = sum_kl;
-    const int terms_before = n_terms;
-    ++st.epochs;
-    std::vector<torch::Tensor> a_perm(n_roles), c_perm(n_critics);
-    for (int r = 0; r < n_roles; ++r) {
-      if (a_in[r].defined()) a_perm[r] = torch::randperm(a_in[r].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
-    }
-    for (int c = 0; c < n_critics; ++c) {
-      if (c_old[c].defined()) c_perm[c] = torch::randperm(c_old[c].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
-    }
-    for (int mb = 0; mb < ppo.num_minibatches; ++mb) {
-      // One task per network: every actor role, every critic, every cost critic. They share no
-      // network, optimizer, ValueNorm or random draw (the permutations are drawn above), so
-      // `update_threads` threads take them in any order and the result is the same bit for bit;
-      // their figures are summed in task order. Actors first: they are the longest.
-      std::vector<MinibatchTask> tasks;
+  const bool per_epoch = ppo.target_kl > 0;
+  bool stopped = false;
+  for (int first = 0; first < ppo.ppo_epochs && !stopped;) {
+    const int last = per_epoch ? first + 1 : ppo.ppo_epochs;  // epochs [first, last) of this stage
+    for (int e = first; e < last; ++e) {  // the same draws, in the same order, either way
+      a_perm[e].resize(n_roles);
+      c_perm[e].resize(n_critics);
       for (int r = 0; r < n_roles; ++r) {
-        if (a_in[r].defined()) tasks.emplace_back(MinibatchTask::kActor, r);
+        if (a_in[r].defined()) a_perm[e][r] = torch::randperm(a_in[r].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
       }
       for (int c = 0; c < n_critics; ++c) {
-        if (!c_old[c].defined()) continue;
-        tasks.emplace_back(MinibatchTask::kCritic, c);
-        if (constrained) tasks.emplace_back(MinibatchTask::kCostCritic, c);
+        if (c_old[c].defined()) c_perm[e][c] = torch::randperm(c_old[c].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
       }
-      const auto run_task = [&](MinibatchTask& task) {
-        const bool actor = task.kind == MinibatchTask::kActor;
-        const int64_t n = actor ? a_in[task.index].size(0) : c_old[task.index].size(0);
-        const int64_t lo = n * mb / ppo.num_minibatches, hi = n * (mb + 1) / ppo.num_minibatches;
-        if (hi <= lo) return;
-        task.ran = true;
-        UpdateStats& ts = task.stats;
-        if (!actor) {
-          const int c = task.index;
-          const torch::Tensor idx = c_perm[c].slice(0, lo, hi);
-          const torch::Tensor in = critic_in[c].index_select(0, idx);
-          if (task.kind == MinibatchTask::kCritic) {
-            task.loss = CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
-                                   c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), ts,
-                                   &task.grad_norm);
-          } else {
-            task.loss = CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo,
-                                   in, cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), ts,
-                                   &task.grad_norm);
+    }
+    const int64_t steps = static_cast<int64_t>(last - first) * n_mb;
+    std::vector<double> step_rows;
+    for (const MinibatchTask& t : chains) step_rows.push_back(static_cast<double>(rows_of(t)) / n_mb);
+    RunChains(std::vector<int64_t>(chains.size(), steps), step_rows, config_.update_threads,
+              [&](size_t k, int64_t step) {
+                const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
+                run_step(results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k], epoch, mb);
+              });
+    for (int e = first; e < last && !stopped; ++e) {
+      const double kl_before = sum_kl;
+      const int terms_before = n_terms;
+      ++st.epochs;
+      for (int mb = 0; mb < n_mb; ++mb) {
+        for (size_t k = 0; k < chains.size(); ++k) {
+          const MinibatchTask& task = results[(static_cast<size_t>(e) * n_mb + mb) * chains.size() + k];
+          if (!task.ran) continue;
+          st.forward_s += task.stats.forward_s;
+          st.backward_s += task.stats.backward_s;
+          st.optimizer_s += task.stats.optimizer_s;
+          switch (task.kind) {
+            case MinibatchTask::kActor:
+              st.actor_grad_norm = task.grad_norm;
+              sum_pl += task.loss;
+              sum_ent += task.entropy;
+              sum_kl += task.approx_kl;
+              sum_cf += task.clip_fraction;
+              ++n_terms;
+              break;
+            case MinibatchTask::kCritic:
+              st.critic_grad_norm = task.grad_norm;
+              sum_vl += task.loss;
+              ++n_vterms;
+              break;
+            case MinibatchTask::kCostCritic:
+              sum_cvl += task.loss;
+              break;
           }
-          return;
-        }
-        const int r = task.index;
-        const torch::Tensor idx = a_perm[r].slice(0, lo, hi);
-        Clock::time_point t0 = Clock::now();
-        const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
-        const PolicyLossTerms pl = PolicyLoss(ev.log_prob, a_logp[r].index_select(0, idx), a_adv[r].index_select(0, idx), ppo.clip);
-        const torch::Tensor entropy = ev.entropy.mean();
-        const torch::Tensor loss = pl.loss - entropy_coef * entropy;
-        ts.forward_s += Since(t0);
-        t0 = Clock::now();
-        impl_->actor_opts[r]->zero_grad();
-        loss.backward();
-        ts.backward_s += Since(t0);
-        t0 = Clock::now();
-        task.grad_norm = GradNorm(policy_->actor(r)->parameters(), ppo.max_grad_norm);
-        impl_->actor_opts[r]->step();
-        ts.optimizer_s += Since(t0);
-        task.loss = pl.loss.item<double>();
-        task.entropy = entropy.item<double>();
-        task.approx_kl = pl.approx_kl.item<double>();
-        task.clip_fraction = pl.clip_fraction.item<double>();
-      };
-      std::atomic<size_t> next_task{0};
-      const auto work = [&] {
-        for (size_t i = next_task++; i < tasks.size(); i = next_task++) run_task(tasks[i]);
-      };
-      std::vector<std::future<void>> helpers;
-      const size_t n_threads = std::min(tasks.size(), static_cast<size_t>(config_.update_threads));
-      const size_t n_helpers = n_threads > 0 ? n_threads - 1 : 0;
-      for (size_t h = 0; h < n_helpers; ++h) helpers.push_back(std::async(std::launch::async, work));
-      work();
-      for (std::future<void>& f : helpers) f.get();  // rethrows what a helper threw
-      for (const MinibatchTask& task : tasks) {
-        if (!task.ran) continue;
-        st.forward_s += task.stats.forward_s;
-        st.backward_s += task.stats.backward_s;
-        st.optimizer_s += task.stats.optimizer_s;
-        switch (task.kind) {
-          case MinibatchTask::kActor:
-            st.actor_grad_norm = task.grad_norm;
-            sum_pl += task.loss;
-            sum_ent += task.entropy;
-            sum_kl += task.approx_kl;
-            sum_cf += task.clip_fraction;
-            ++n_terms;
-            break;
-          case MinibatchTask::kCritic:
-            st.critic_grad_norm = task.grad_norm;
-            sum_vl += task.loss;
-            ++n_vterms;
-            break;
-          case MinibatchTask::kCostCritic:
-            sum_cvl += task.loss;
-            break;
         }
       }
+      // early stop: this epoch moved the policy further than target_kl from the behaviour policy
+      if (per_epoch && n_terms > terms_before && (sum_kl - kl_before) / (n_terms - terms_before) > ppo.target_kl) {
+        stopped = true;
+      }
     }
-    // early stop: this epoch moved the policy further than target_kl from the behaviour policy
-    if (ppo.target_kl > 0 && n_terms > terms_before &&
-        (sum_kl - kl_before) / (n_terms - terms_before) > ppo.target_kl) {
-      break;
-    }
+    first = last;
   }
   st.policy_loss = n_terms ? sum_pl / n_terms : 0.0;
   st.entropy = n_terms ? sum_ent / n_terms : 0.0;

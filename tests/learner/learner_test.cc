@@ -53,19 +53,21 @@ struct Trained {
   std::unique_ptr<Learner> learner;
 };
 
-LearnerConfig SomeConfig(uint64_t seed, double cost_limit) {
+LearnerConfig SomeConfig(uint64_t seed, double cost_limit, double target_kl = 0.0) {
   LearnerConfig lc;
   lc.batch_size = 500;
   lc.ppo.ppo_epochs = 2;
+  lc.ppo.num_minibatches = 2;
   lc.ppo.cost_limit = cost_limit;
+  lc.ppo.target_kl = target_kl;
   lc.seed = seed;
   return lc;
 }
 
-Trained TrainSome(int updates, uint64_t seed, double cost_limit = -1.0) {
+Trained TrainSome(int updates, uint64_t seed, double cost_limit = -1.0, double target_kl = 0.0) {
   Trained t;
   actor::env::ScenarioParams p = actor::env::ResolveScenarioParams("simple_spread", {});
-  const LearnerConfig lc = SomeConfig(seed, cost_limit);
+  const LearnerConfig lc = SomeConfig(seed, cost_limit, target_kl);
   actor::WorkerConfig wc;
   wc.num_envs = 4;
   t.worker = std::make_unique<actor::RolloutWorker>("simple_spread", p, actor::macro::MacroConfig{}, wc, lc.policy);
@@ -125,10 +127,18 @@ TEST(CheckpointTest, RoundTripRestoresParametersOptimizerStateAndCounters) {
 }
 
 TEST(LearnerTest, TrainingTheNetworksOnSeveralThreadsGivesTheSameUpdatesBitForBit) {
-  // with and without the cost critics; one thread, and more threads than networks
-  for (const auto& [cost_limit, threads] : {std::pair{-1.0, 1}, {0.1, 1}, {0.1, 9}}) {
-    Trained a = TrainSome(0, 5, cost_limit);
-    LearnerConfig lc = SomeConfig(5, cost_limit);
+  // with and without the cost critics; one thread, and more threads than networks; with
+  // target_kl the networks meet after every epoch, without they run through all epochs
+  struct Case {
+    double cost_limit;
+    int threads;
+    double target_kl;
+  };
+  for (const Case& k : {Case{-1.0, 1, 0.0}, Case{0.1, 1, 0.0}, Case{0.1, 9, 0.0}, Case{-1.0, 1, 1e-4}}) {
+    const double cost_limit = k.cost_limit;
+    const int threads = k.threads;
+    Trained a = TrainSome(0, 5, cost_limit, k.target_kl);
+    LearnerConfig lc = SomeConfig(5, cost_limit, k.target_kl);
     ASSERT_EQ(lc.update_threads, 2) << "the default trains on two threads";
     lc.update_threads = threads;
     Learner other(a.worker->task(), lc);
@@ -139,6 +149,10 @@ TEST(LearnerTest, TrainingTheNetworksOnSeveralThreadsGivesTheSameUpdatesBitForBi
       EXPECT_EQ(sa.cost_value_loss, sb.cost_value_loss);
       EXPECT_EQ(sa.explained_variance, sb.explained_variance) << "the critics' weights agree";
       EXPECT_EQ(sa.critic_grad_norm, sb.critic_grad_norm);
+      EXPECT_EQ(sa.epochs, sb.epochs);
+      if (k.target_kl > 0 && u == 0) {
+        EXPECT_EQ(sa.epochs, 1) << "a tiny target_kl stops after the first epoch";
+      }
       EXPECT_GT(sa.forward_s, 0.0);
       EXPECT_EQ(other.ExportWeights().params, a.learner->ExportWeights().params);
       a.worker->LoadWeights(a.learner->ExportWeights());
