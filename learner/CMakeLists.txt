@@ -10,6 +10,7 @@ target_link_libraries(macmappo_learner_core PUBLIC macmappo::common)
 macmappo_add_library(learner
   checkpoint.cc
   event_writer.cc
+  flat_adam.cc
   learner.cc
   ppo_loss.cc
   server.cc

@@ -192,6 +192,11 @@ void Learner::LoadFrom(const std::string& dir) {
     impl_->cost_critics[c]->load(a);
     impl_->cost_critic_opts[c]->load(o);
   }
+  // Module::load replaced the parameters' storage and Adam::load the moments: back into the
+  // flat buffers the update steps through
+  for (auto* flats : {&impl_->actor_flat, &impl_->critic_flat, &impl_->cost_critic_flat}) {
+    for (auto& f : *flats) f->Relink();
+  }
   torch::Tensor rng_state;
   ar.read("shuffle_rng", rng_state);
   impl_->shuffle_gen.set_state(rng_state);

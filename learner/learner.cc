@@ -48,10 +48,6 @@ torch::Tensor CriticInput(const std::vector<const common::MacroTransition*>& ts,
   return out;
 }
 
-double GradNorm(std::vector<torch::Tensor> params, double max_norm) {
-  return torch::nn::utils::clip_grad_norm_(params, max_norm);
-}
-
 }  // namespace
 
 Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
@@ -69,12 +65,14 @@ Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
     impl_->critic_opts.emplace_back(std::make_unique<torch::optim::Adam>(
         impl_->critics.back()->parameters(),
         torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps)));
+    impl_->critic_flat.push_back(std::make_unique<FlatAdam>(*impl_->critic_opts.back()));
     value_norms_.emplace_back(config_.ppo.valuenorm_beta);
     if (config_.ppo.constrained()) {
       impl_->cost_critics.emplace_back(task_.state_dim + task_.num_agents(), config_.policy.mlp);
       impl_->cost_critic_opts.emplace_back(std::make_unique<torch::optim::Adam>(
           impl_->cost_critics.back()->parameters(),
           torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps)));
+      impl_->cost_critic_flat.push_back(std::make_unique<FlatAdam>(*impl_->cost_critic_opts.back()));
       cost_value_norms_.emplace_back(config_.ppo.valuenorm_beta);
     }
   }
@@ -83,6 +81,7 @@ Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
     impl_->actor_opts.emplace_back(std::make_unique<torch::optim::Adam>(
         policy_->actor(r)->parameters(),
         torch::optim::AdamOptions(config_.ppo.lr).eps(config_.ppo.adam_eps)));
+    impl_->actor_flat.push_back(std::make_unique<FlatAdam>(*impl_->actor_opts.back()));
   }
 }
 
@@ -206,7 +205,7 @@ struct MinibatchTask {
 };
 
 // One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss.
-double CriticStep(common::Critic& critic, torch::optim::Adam& opt, ValueNorm& norm, const PpoConfig& ppo,
+double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const PpoConfig& ppo,
                   const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
                   UpdateStats& st, double* grad_norm) {
   torch::Tensor targets;
@@ -222,18 +221,16 @@ double CriticStep(common::Critic& critic, torch::optim::Adam& opt, ValueNorm& no
   const torch::Tensor vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
   st.forward_s += Since(t0);
   t0 = Clock::now();
-  opt.zero_grad();
+  opt.ZeroGrad();
   (vl * ppo.value_loss_coef).backward();
   st.backward_s += Since(t0);
   t0 = Clock::now();
-  const double gn = GradNorm(critic->parameters(), ppo.max_grad_norm);
+  const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
   if (grad_norm != nullptr) *grad_norm = gn;
-  opt.step();
+  opt.Step();
   st.optimizer_s += Since(t0);
   return vl.item<double>();
 }
-
-}  // namespace
 
 // Runs `chain_steps[k]` steps of each chain k on `threads` threads (the caller's included): the
 // steps of one chain run in order, one at a time; steps of different chains run at once. A free
@@ -288,6 +285,8 @@ void RunChains(const std::vector<int64_t>& chain_steps, const std::vector<double
   for (std::future<void>& f : helpers) f.get();
   if (error) std::rethrow_exception(error);
 }
+
+}  // namespace
 
 UpdateStats Learner::Update() {
   if (pending_.empty()) throw std::logic_error("Learner::Update with no pending episodes");
@@ -471,10 +470,10 @@ UpdateStats Learner::Update() {
       const torch::Tensor idx = c_perm[epoch][c].slice(0, lo, hi);
       const torch::Tensor in = critic_in[c].index_select(0, idx);
       if (task.kind == MinibatchTask::kCritic) {
-        task.loss = CriticStep(impl_->critics[c], *impl_->critic_opts[c], value_norms_[c], ppo, in,
+        task.loss = CriticStep(impl_->critics[c], *impl_->critic_flat[c], value_norms_[c], ppo, in,
                                c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), ts, &task.grad_norm);
       } else {
-        task.loss = CriticStep(impl_->cost_critics[c], *impl_->cost_critic_opts[c], cost_value_norms_[c], ppo, in,
+        task.loss = CriticStep(impl_->cost_critics[c], *impl_->cost_critic_flat[c], cost_value_norms_[c], ppo, in,
                                cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), ts, &task.grad_norm);
       }
       return;
@@ -488,12 +487,12 @@ UpdateStats Learner::Update() {
     const torch::Tensor loss = pl.loss - entropy_coef * entropy;
     ts.forward_s += Since(t0);
     t0 = Clock::now();
-    impl_->actor_opts[r]->zero_grad();
+    impl_->actor_flat[r]->ZeroGrad();
     loss.backward();
     ts.backward_s += Since(t0);
     t0 = Clock::now();
-    task.grad_norm = GradNorm(policy_->actor(r)->parameters(), ppo.max_grad_norm);
-    impl_->actor_opts[r]->step();
+    task.grad_norm = impl_->actor_flat[r]->ClipGradNorm(ppo.max_grad_norm);
+    impl_->actor_flat[r]->Step();
     ts.optimizer_s += Since(t0);
     task.loss = pl.loss.item<double>();
     task.entropy = entropy.item<double>();

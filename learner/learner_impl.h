@@ -8,6 +8,7 @@
 #include <torch/torch.h>
 
 #include "common/nets/networks.h"
+#include "learner/flat_adam.h"
 #include "learner/learner.h"
 
 namespace macmappo::learner {
@@ -18,6 +19,9 @@ struct Learner::Impl {
   std::vector<std::unique_ptr<torch::optim::Adam>> actor_opts;    // one per role
   std::vector<common::Critic> cost_critics;                       // cost_limit set: one per critic
   std::vector<std::unique_ptr<torch::optim::Adam>> cost_critic_opts;
+  // each optimizer's parameters, gradients and moments in flat buffers (flat_adam.h); the
+  // update steps through these, checkpoints save and load the optimizers above
+  std::vector<std::unique_ptr<FlatAdam>> actor_flat, critic_flat, cost_critic_flat;
   at::Generator shuffle_gen;                                      // minibatch permutations
 };
 

@@ -10,6 +10,7 @@
 
 #include "actor/worker/rollout_worker.h"
 #include "learner/checkpoint.h"
+#include "learner/flat_adam.h"
 #include "learner/ppo_loss.h"
 
 namespace macmappo::learner {
@@ -45,6 +46,42 @@ TEST(PpoLossTest, HuberAndClippedValueLossByHand) {
   EXPECT_NEAR(ValueLoss(v, old, target, 0.2, true, true, 10.0).item<double>(), 0.5 * 1.8 * 1.8, kTol);
   EXPECT_NEAR(ValueLoss(v, old, target, 0.2, false, true, 10.0).item<double>(), 0.5, kTol);
   EXPECT_NEAR(ValueLoss(v, old, target, 0.2, false, false, 10.0).item<double>(), 0.5, kTol);
+}
+
+TEST(FlatAdamTest, StepsAsTorchAdamWithGradientClipping) {
+  // two copies of one MLP: torch::optim::Adam with clip_grad_norm_, and the same through FlatAdam
+  torch::manual_seed(3);
+  torch::nn::Sequential a(torch::nn::Linear(5, 8), torch::nn::Tanh(), torch::nn::Linear(8, 2));
+  torch::nn::Sequential b(torch::nn::Linear(5, 8), torch::nn::Tanh(), torch::nn::Linear(8, 2));
+  {
+    torch::NoGradGuard no_grad;
+    for (size_t k = 0; k < a->parameters().size(); ++k) b->parameters()[k].copy_(a->parameters()[k]);
+  }
+  torch::optim::Adam opt_a(a->parameters(), torch::optim::AdamOptions(1e-2).eps(1e-5));
+  torch::optim::Adam opt_b(b->parameters(), torch::optim::AdamOptions(1e-2).eps(1e-5));
+  FlatAdam flat(opt_b);
+  const torch::Tensor x = torch::randn({16, 5});
+  for (int step = 0; step < 6; ++step) {
+    const double max_norm = step % 2 == 0 ? 0.05 : 100.0;  // clipping on and off
+    opt_a.zero_grad();
+    a->forward(x).pow(2).sum().backward();
+    const double na = torch::nn::utils::clip_grad_norm_(a->parameters(), max_norm);
+    opt_a.step();
+    flat.ZeroGrad();
+    b->forward(x).pow(2).sum().backward();
+    const double nb = flat.ClipGradNorm(max_norm);
+    flat.Step();
+    EXPECT_NEAR(nb, na, 1e-5 * na);
+    for (size_t k = 0; k < a->parameters().size(); ++k) {
+      EXPECT_LT((a->parameters()[k] - b->parameters()[k]).abs().max().item<double>(), 1e-6) << "step " << step;
+    }
+  }
+  // the optimizer's own state follows (what checkpoints save)
+  for (const torch::Tensor& p : b->parameters()) {
+    const auto& st = static_cast<const torch::optim::AdamParamState&>(
+        *opt_b.state().at(c10::guts::to_string(p.unsafeGetTensorImpl())));
+    EXPECT_EQ(st.step(), 6);
+  }
 }
 
 // A learner that has done a few updates on simple_spread.
