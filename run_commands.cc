@@ -341,7 +341,6 @@ int RunPipelineBench(const PipelineFlags& f) {
       c.server.bind = FreeLoopbackAddress();
       c.server.learning = learning;
       c.server.env_steps_budget = 0;
-      c.learner.schedule_env_steps = 0;  // linear schedules stay at their start values
       c.server.updates_budget = 0;
       c.server.wall_clock_s = f.seconds + 1.5;  // workers take about a second to start
       c.server.eval_every_episodes = 0;

@@ -70,7 +70,6 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
   // macro and learner keys, then what remains must be scenario parameters
   actor::macro::ApplyMacroOverrides(kv, rc.macro);
   learner::ApplyLearnerOverrides(kv, rc.learner);
-  rc.learner.schedule_env_steps = s.env_steps_budget;
   for (const auto& [key, value] : {std::pair{"lr_schedule", rc.learner.ppo.lr_schedule},
                                    std::pair{"entropy_schedule", rc.learner.ppo.entropy_schedule}}) {
     if (value == "linear" && s.env_steps_budget == 0) {

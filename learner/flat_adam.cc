@@ -34,6 +34,7 @@ FlatAdam::FlatAdam(torch::optim::Adam& opt) : opt_(opt) {
 void FlatAdam::Link(bool copy_state) {
   torch::NoGradGuard no_grad;
   auto& state = opt_.state();
+  states_.clear();
   for (size_t k = 0; k < params_.size(); ++k) {
     torch::Tensor& p = params_[k];
     const int64_t lo = offsets_[k], len = offsets_[k + 1] - offsets_[k];
@@ -58,6 +59,7 @@ void FlatAdam::Link(bool copy_state) {
     }
     s.exp_avg(view(exp_avg_));
     s.exp_avg_sq(view(exp_avg_sq_));
+    states_.push_back(&s);
   }
 }
 
@@ -77,10 +79,9 @@ void FlatAdam::Step() {
   torch::NoGradGuard no_grad;
   const torch::optim::AdamOptions& o = Options(opt_);
   int64_t step = 0;
-  for (const torch::Tensor& p : params_) {
-    auto& s = static_cast<torch::optim::AdamParamState&>(*opt_.state().at(StateKey(p)));
-    s.step(s.step() + 1);
-    step = s.step();
+  for (torch::optim::AdamParamState* s : states_) {
+    s->step(s->step() + 1);
+    step = s->step();
   }
   const double beta1 = std::get<0>(o.betas()), beta2 = std::get<1>(o.betas());
   const double bias1 = 1.0 - std::pow(beta1, static_cast<double>(step));

@@ -34,6 +34,7 @@ class FlatAdam {
   torch::optim::Adam& opt_;
   std::vector<torch::Tensor> params_;
   std::vector<int64_t> offsets_;  // params_[k] is [offsets_[k], offsets_[k + 1])
+  std::vector<torch::optim::AdamParamState*> states_;  // params_[k]'s state in opt_ (set by Link)
   torch::Tensor param_, grad_, exp_avg_, exp_avg_sq_;
 };
 

@@ -111,7 +111,11 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   ServerResult res;
   fs::create_directories(sc.run_dir);
   const fs::path ckpt_dir = fs::path(sc.run_dir) / "checkpoints";
-  Learner learner(task, config);
+  // the linear schedules run over this server's env-steps budget (none: they keep their start
+  // values, as in `bench pipeline`)
+  LearnerConfig scheduled = config;
+  scheduled.schedule_env_steps = sc.env_steps_budget;
+  Learner learner(task, scheduled);
   SetCheckpointRunConfig(learner, sc.run_config);
   if (sc.resume) {
     const std::string path = ResolveCheckpoint(sc.run_dir);

@@ -10,6 +10,13 @@ namespace {
 constexpr double kDirX[5] = {0, -1, 1, 0, 0};
 constexpr double kDirY[5] = {0, 0, 0, -1, 1};
 
+// Where an agent would stop if it coasted from now: pos + vel dt / damping (the sum of
+// dt v (1 - damping)^k); MPE agents keep momentum.
+Vec2 RestPoint(const Vec2& pos, const Vec2& vel, const AgentDynamics& dyn) {
+  const double coast = dyn.dt_s / dyn.damping;
+  return {pos.x + vel.x * coast, pos.y + vel.y * coast};
+}
+
 }  // namespace
 
 PrimitiveMove AxisAlternatingController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
@@ -17,9 +24,9 @@ PrimitiveMove AxisAlternatingController::Act(const Vec2& target, const Vec2& pos
                                              std::span<const Neighbor>) const {
   PrimitiveMove m;
   // error of the rest point: where coasting from here would stop
-  const double coast = dyn.dt_s / dyn.damping;
-  const double ex = target.x - (pos.x + vel.x * coast);
-  const double ey = target.y - (pos.y + vel.y * coast);
+  const Vec2 rest = RestPoint(pos, vel, dyn);
+  const double ex = target.x - rest.x;
+  const double ey = target.y - rest.y;
   const bool open_x = std::abs(ex) > tol_;
   const bool open_y = std::abs(ey) > tol_;
   const bool prefer_x = steps_taken % 2 == 0;
@@ -66,11 +73,11 @@ PrimitiveMove PdContinuousController::Act(const Vec2& target, const Vec2& pos, c
   double ux = std::clamp(kp_ * (target.x - pos.x) - kd_ * vel.x, -1.0, 1.0);
   double uy = std::clamp(kp_ * (target.y - pos.y) - kd_ * vel.y, -1.0, 1.0);
   if (avoid_radius_ > 0.0) {
-    // rest points: where each would stop if it coasted from now (as in axis_alternating)
-    const double coast = dyn.dt_s / dyn.damping;
+    const Vec2 rest = RestPoint(pos, vel, dyn);
     for (const Neighbor& n : neighbors) {
-      const double dx = (pos.x + vel.x * coast) - (n.pos.x + n.vel.x * coast);
-      const double dy = (pos.y + vel.y * coast) - (n.pos.y + n.vel.y * coast);
+      const Vec2 other = RestPoint(n.pos, n.vel, dyn);
+      const double dx = rest.x - other.x;
+      const double dy = rest.y - other.y;
       const double d = std::sqrt(dx * dx + dy * dy);
       const double depth = n.contact + avoid_radius_ - d;
       if (depth <= 0.0) continue;
