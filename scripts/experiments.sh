@@ -32,7 +32,7 @@ bin="${MACMAPPO_BIN:-build/bin/macmappo}"  # MACMAPPO_BIN: a copy, so rebuilding
 # name | config | env-step budget | extra overrides
 EXPERIMENTS=(
   "spread_macro|configs/simple_spread_macro.conf|2000000|"
-  "spread_primitive|configs/simple_spread_primitive.conf|10000000|"
+  "spread_primitive|configs/simple_spread_primitive.conf|2000000|"
   "simple_macro|configs/simple_macro.conf|2000000|"
   "simple_primitive|configs/simple_primitive.conf|2000000|"
   "reference_macro|configs/simple_reference_macro.conf|2000000|"
@@ -48,13 +48,22 @@ EXPERIMENTS=(
   # PPO-Lagrangian on simple_spread macro: the target limit, and with a stronger avoidance push
   "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
   "spread_macro_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_gain=4 cost_limit=0.5"
-  # the plain PD controller (no collision avoidance: the config before session 5), alone and over
-  # cost limits (the trade-off curve)
-  "spread_macro_plain|configs/simple_spread_macro.conf|2000000|avoid_radius=0"
-  "spread_macro_plain_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=0.5"
-  "spread_macro_plain_cost0.25|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=0.25"
-  "spread_macro_plain_cost1|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=1"
-  "spread_macro_plain_cost2|configs/simple_spread_macro.conf|2000000|avoid_radius=0 cost_limit=2"
+  # the configs of sessions 2-5, with the reference MAPPO's discount 0.99
+  "reference_macro_g0.99|configs/simple_reference_macro.conf|2000000|gamma=0.99"
+  "reference_primitive_g0.99|configs/simple_reference_primitive.conf|2000000|gamma=0.99"
+  "speaker_listener_macro_g0.99|configs/simple_speaker_listener_macro.conf|2000000|gamma=0.99"
+  # simple_spread with gamma 0.99 (and, for macro, 3200 env steps per update): both modes, the
+  # Lagrangian, and the plain PD controller (no collision avoidance) over cost limits (the
+  # trade-off curve)
+  "spread_macro_g0.99|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200"
+  "spread_primitive_g0.99|configs/simple_spread_primitive.conf|10000000|gamma=0.99"
+  "spread_macro_g0.99_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 cost_limit=0.5"
+  "spread_macro_g0.99_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 avoid_gain=4 cost_limit=0.5"
+  "spread_macro_plain_g0.99|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 avoid_radius=0"
+  "spread_macro_plain_g0.99_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 avoid_radius=0 cost_limit=0.5"
+  "spread_macro_plain_g0.99_cost0.25|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 avoid_radius=0 cost_limit=0.25"
+  "spread_macro_plain_g0.99_cost1|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 avoid_radius=0 cost_limit=1"
+  "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 avoid_radius=0 cost_limit=2"
 )
 
 if [ "$report_only" -eq 0 ]; then
@@ -80,11 +89,12 @@ fi
 # plots first (the report lists them): task | experiments | metrics
 PLOTS=(
   "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
-  "reference|reference_macro reference_primitive|eval_team_return team_return macro_actions_per_episode"
+  "reference|reference_macro reference_primitive reference_macro_g0.99 reference_primitive_g0.99|eval_team_return team_return macro_actions_per_episode"
   "simple|simple_macro simple_primitive|eval_return train_return"
   "spread_cost|spread_macro spread_macro_cost0.5 spread_macro_gain4_cost0.5|eval_team_return collisions"
   "spread_lagrange|spread_macro_cost0.5 spread_macro_gain4_cost0.5|lagrange_multiplier episode_cost"
-  "spread_avoid|spread_macro spread_macro_plain spread_macro_cost0.5 spread_macro_plain_cost0.5|eval_team_return collisions"
+  "spread_avoid|spread_macro_g0.99 spread_macro_plain_g0.99 spread_macro_g0.99_cost0.5 spread_macro_plain_g0.99_cost0.5|eval_team_return collisions"
+  "spread_gamma|spread_macro spread_primitive spread_macro_g0.99 spread_primitive_g0.99|eval_team_return team_return"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

@@ -16,8 +16,8 @@ import sys
 
 # anchors of issue 8 (upstream Python MPE, 2,000 episodes each, max_cycles 25)
 ANCHORS = {
-    "simple_spread": {"metric": "team_return", "curve": "eval_team_return", "random": -52.39, "oracle": -13.23},
-    "simple": {"metric": "return", "curve": "eval_return", "random": -38.75, "oracle": -7.07},
+    "simple_spread": {"metric": "team_return", "curve": "eval_team_return", "train_curve": "team_return", "random": -52.39, "oracle": -13.23},
+    "simple": {"metric": "return", "curve": "eval_return", "train_curve": "train_return", "random": -38.75, "oracle": -7.07},
 }
 
 
@@ -65,6 +65,21 @@ def first_reach(metrics_path, column, anchor, level):
     return None
 
 
+def first_reach_train(metrics_path, column, anchor, level, window=10):
+    """Env steps at the first update where the mean normalized training return (stochastic policy)
+    of the last `window` updates reaches `level`: the training curve's finer grid."""
+    recent = []
+    with open(metrics_path) as f:
+        for row in csv.DictReader(f):
+            v = row.get(column, "")
+            if v in ("", "nan"):
+                continue
+            recent = (recent + [(float(v) - anchor["random"]) / (anchor["oracle"] - anchor["random"])])[-window:]
+            if len(recent) == window and sum(recent) / window >= level:
+                return int(float(row["env_steps"]))
+    return None
+
+
 def main():
     runs, out_md, img = sys.argv[1:4]
     rows = []
@@ -101,16 +116,19 @@ def main():
             "rate": mean_std([float(s["last"]["env_steps"]) / max(1e-9, float(s["last"]["wall_s"])) for s in seeds])[0],
             "teams": {t: mean_std([s["eval"]["team_returns"][t]["mean"] for s in seeds if t in s["eval"].get("team_returns", {})])[0]
                       for t in seeds[0]["eval"].get("team_returns", {})},
-            "score": None, "reach07": None, "cost_limit": kv.get("cost_limit", "none"),
+            "score": None, "reach07": None, "reach07_train": None, "cost_limit": kv.get("cost_limit", "none"),
             "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
             # the controller's avoidance (runs from before it existed: off)
             "avoid": "off" if float(kv.get("avoid_radius", "0")) == 0 else
                      "radius %g gain %g" % (float(kv["avoid_radius"]), float(kv.get("avoid_gain", "2"))),
+            "gamma": "%g" % float(kv.get("gamma", "0.99")),
         }
         if anchor:
             row["score"] = (m - anchor["random"]) / (anchor["oracle"] - anchor["random"])
             reach = [first_reach(os.path.join(s["dir"], "metrics.csv"), anchor["curve"], anchor, 0.7) for s in seeds]
             row["reach07"] = reach
+            row["reach07_train"] = [first_reach_train(os.path.join(s["dir"], "metrics.csv"), anchor["train_curve"], anchor, 0.7)
+                                    for s in seeds]
         rows.append(row)
 
     def fmt_reach(r):
@@ -130,51 +148,55 @@ def main():
         "`macmappo eval --checkpoint RUN --episodes 100 --json` (deterministic: means / argmax). Figures "
         "are the mean over seeds (± std over seeds). Normalized score = (R - R_random) / (R_oracle - "
         "R_random) with the anchors of issue 8: simple_spread N=3 team distance return random -52.39, "
-        "oracle -13.23; simple agent return random -38.75, oracle -7.07.",
+        "oracle -13.23; simple agent return random -38.75, oracle -7.07. Steps to 0.7 (eval): env steps at the first periodic "
+        "deterministic evaluation (10 episodes every 5,000 training episodes, ~125k env steps) scoring at "
+        "least 0.7 normalized; (train): the first update where the mean normalized training return (stochastic "
+        "policy) of the last 10 updates (~32k env steps) reaches 0.7, a finer grid.",
         "",
         "Scenarios without anchors show, in place of the normalized score, the mean return over agents of a "
         "uniformly random primitive policy on the same env (2,000 episodes, `macmappo rollout --policy random "
         "--mode primitive`) as \"random R\". Adversarial scenarios train one policy per team at once; their "
         "return per team is the mean over the team's agents (upstream rewards).",
         "",
-        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 (eval) | steps to 0.7 (train) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     randoms = {}
     for r in rows:
         teams = ", ".join("%s %.2f" % (t, v) for t, v in sorted(r["teams"].items())) if len(r["teams"]) > 1 else ""
-        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %.2f | %.1f | %.0f | %s |" % (
+        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %.2f | %.1f | %.0f | %s | %s |" % (
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
             "%.3f" % r["score"] if r["score"] is not None else "random R %.2f" % randoms.setdefault(r["scenario"], random_return(r["scenario"])), teams, r["collisions"], r["macro"], r["rate"],
-            fmt_reach(r["reach07"])))
+            fmt_reach(r["reach07"]), fmt_reach(r["reach07_train"])))
     # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
     trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None
              and r["name"].startswith("spread_macro")]
     cost_lines = []
     if any(r["cost_limit"] != "none" for r in trade):
-        trade.sort(key=lambda r: (r["avoid"] != "off", r["avoid"],
+        trade.sort(key=lambda r: (r["gamma"], r["avoid"] != "off", r["avoid"],
                                   float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"])))
         cost_lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
                   "`cost_limit` = allowed collisions per episode; collisions and score from the same 100 "
-                  "deterministic evaluation episodes per seed; lambda = the Lagrange multiplier at the last update; "
+                  "deterministic evaluation episodes per seed; gamma = the discount per primitive step; lambda = the "
+                  "Lagrange multiplier at the last update; "
                   "avoidance: the PD controller steers clear of the other agents (avoid_radius, avoid_gain; docs/macro.md).",
-                  "", "| experiment | avoidance | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
-                  "|---|---|---|---|---|---|---|"]
+                  "", "| experiment | gamma | avoidance | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
+                  "|---|---|---|---|---|---|---|---|"]
         for r in trade:
-            cost_lines.append("| %s | %s | %s | %d | %.2f | %.3f | %.3f |" % (
-                r["name"], r["avoid"], r["cost_limit"], r["seeds"], r["collisions"], r["score"], r["lagrange"]))
-        # one curve per controller setting
-        groups = sorted({r["avoid"] for r in trade}, key=lambda g: (g != "off", g))
+            cost_lines.append("| %s | %s | %s | %s | %d | %.2f | %.3f | %.3f |" % (
+                r["name"], r["gamma"], r["avoid"], r["cost_limit"], r["seeds"], r["collisions"], r["score"], r["lagrange"]))
+        # one curve per controller setting and discount
+        groups = sorted({(r["gamma"], r["avoid"]) for r in trade}, key=lambda g: (g[0], g[1] != "off", g[1]))
         dats, plots = [], []
         png = os.path.join(img, "results_spread_cost_tradeoff.png")
         for k, g in enumerate(groups):
             dat = os.path.join(img, "results_tradeoff_%d.dat" % k)
             with open(dat, "w") as f:
                 for r in trade:
-                    if r["avoid"] == g:
+                    if (r["gamma"], r["avoid"]) == g:
                         f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
             dats.append(dat)
-            title = "plain PD" if g == "off" else "avoiding PD, " + g
+            title = ("plain PD" if g[1] == "off" else "avoiding PD, " + g[1]) + ", gamma " + g[0]
             plots.append("'%s' using 1:2 with linespoints pt 7 title '%s', '' using 1:2:3 with labels offset 1,1 notitle"
                          % (dat, title))
         script = ("set terminal pngcairo noenhanced size 800,500; set output '%s'; set title 'simple_spread macro: score vs "
