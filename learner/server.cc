@@ -46,6 +46,10 @@ struct WorkerAccount {
   int64_t buffer_inc = 0;
   int64_t unfinished_inc = 0;
   bool gone = false;
+  // the weights version its last heartbeat reported, and when that heartbeat arrived
+  int64_t reported_version = -1;
+  Clock::time_point reported_at{};
+  bool behind = false;  // it reported an older version than the one published a while ago
 
   // Folds the current incarnation into the settled counts. Every transition it created is
   // then one of: received, dropped from its buffer, or incomplete (running at its stop, or, for
@@ -183,6 +187,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   RateWindow rates;
   rates.Add(0.0, learner.counters().env_steps);
   Clock::time_point last_tick = Clock::now();
+  Clock::time_point last_weights_sent = Clock::now();  // the last weights broadcast
+  int64_t weights_resent = 0;                          // broadcasts repeated for workers behind
   std::string stop_reason;
   bool draining = false;
 
@@ -263,6 +269,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     a.last_seen = Clock::now();
     a.gone = false;
     if (msg.heartbeat) {
+      a.reported_version = msg.heartbeat->policy_version;
+      a.reported_at = a.last_seen;
       a.sent = std::max(a.sent, msg.heartbeat->sent_transitions_total);
       a.created_inc = std::max(a.created_inc, msg.heartbeat->created_transitions_total);
       a.buffer_inc = std::max(a.buffer_inc, msg.heartbeat->dropped_buffer);
@@ -333,6 +341,27 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       transport.Publish("h", common::EncodeLearnerHeartbeat({learner_id, learner.counters().version}));
       last_heartbeat = Clock::now();
       report_transport();
+      // A worker that missed a weights broadcast (a partition, a slow subscriber) acts with old
+      // weights until the next update; when all it sends is too stale to train on and no other
+      // worker feeds the learner, that update never comes. So a worker that, a second after the
+      // last broadcast, still reports an older version gets the current weights again.
+      bool resend = false;
+      for (auto& [id, a] : workers) {
+        const bool behind = id >= 0 && !a.gone && !a.said_goodbye && a.reported_version >= 0 &&
+                            a.reported_version < current.version &&
+                            a.reported_at - last_weights_sent > std::chrono::seconds(1);
+        if (behind && !a.behind) {
+          spdlog::warn("learner: worker {} still acts with weights version {} (current {}); sending them again", id,
+                       a.reported_version, current.version);
+        }
+        a.behind = behind;
+        resend = resend || behind;
+      }
+      if (resend) {
+        transport.Publish("w", common::EncodeWeightsBroadcast(current));
+        last_weights_sent = Clock::now();
+        ++weights_resent;
+      }
     }
     if (Clock::now() - last_tick >= std::chrono::milliseconds(100)) {
       last_tick = Clock::now();
@@ -364,6 +393,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
     make_weights();
     transport.Publish("w", common::EncodeWeightsBroadcast(current));
+    last_weights_sent = Clock::now();
     if (!eval_returns.empty()) {
       last_eval_return = Mean(eval_returns);
       last_eval_team = Mean(eval_team);
@@ -496,7 +526,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                   {"unused_at_stop", total.unused_at_stop}};
   report_transport();
   acc["transport"] = {{"connections", peers.connections}, {"auth_denied", peers.auth_denied},
-                      {"handshake_failed", peers.handshake_failed}, {"disconnects", peers.disconnects}};
+                      {"handshake_failed", peers.handshake_failed}, {"disconnects", peers.disconnects},
+                      {"weights_resent", weights_resent}};
   acc["env_steps"] = learner.counters().env_steps;
   acc["updates"] = learner.counters().updates;
   acc["version"] = learner.counters().version;

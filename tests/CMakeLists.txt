@@ -48,6 +48,6 @@ macmappo_add_test(common_test
 macmappo_add_test(runtime_test
   SOURCES
     runtime/runtime_test.cc
-  LIBS macmappo::common nlohmann_json::nlohmann_json
+  LIBS macmappo::common macmappo::actor_overrides nlohmann_json::nlohmann_json
   LABELS runtime)
 add_dependencies(runtime_test macmappo)

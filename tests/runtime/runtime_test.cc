@@ -15,7 +15,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "actor/cli/overrides.h"
+#include "actor/env/env_spec.h"
+#include "actor/macro/macro_env.h"
 #include "common/codec.h"
+#include "common/policy_overrides.h"
 #include "common/transport.h"
 #include "proto/macmappo.pb.h"
 #include "tests/cli/cli_test_util.h"
@@ -371,6 +375,64 @@ TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
   learner.Signal(SIGINT);
   EXPECT_EQ(learner.Finish(), 0) << learner.log();
   EXPECT_EQ(worker.Finish(), 0) << worker.log();
+  fs::remove_all(run);
+}
+
+TEST(RuntimeTest, AWorkerBehindTheLearnersWeightsGetsThemAgain) {
+  // a learner at version 2 (resumed), and a worker that registers and then keeps reporting
+  // version 0, as one that missed the broadcasts (a partition, a slow subscriber) would; it sends
+  // no data, so no update can publish new weights: the learner must send the current ones again
+  const fs::path run = TempDir("behind_run");
+  const std::string small = " batch_size=1000 num_envs=4 ppo_epochs=1 eval_every_episodes=0 env_steps=0";
+  const auto first = testing::RunCli("train --workers 1 --run-dir " + run.string() + " updates=2 checkpoint_every=1" + small);
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
+  PipedChild learner(kCli + " learner --resume --bind " + addr + " --run-dir " + run.string() +
+                     " --expected-workers 1 updates=100000" + small);
+  common::WorkerTransport t(addr, common::TransportConfig{});
+  common::ReplyDecoded cr, hr;
+  const auto c = t.Request(common::EncodeConfigRequest({}), std::chrono::milliseconds(20000));
+  ASSERT_TRUE(c.has_value());
+  ASSERT_EQ(common::DecodeReply(*c, cr), "");
+  ASSERT_TRUE(cr.config && cr.config->accepted);
+  common::KeyValues kv = cr.config->run_config;
+  const std::string scenario = kv.at("scenario");
+  kv.erase("scenario");
+  common::PolicyConfig policy;
+  common::ApplyPolicyOverrides(kv, policy);
+  const actor::EnvAndMacroConfig env_cfg = actor::ParseEnvAndMacro(scenario, kv);
+  common::HelloMessage hello;
+  hello.worker_id = cr.config->worker_id;
+  hello.scenario = scenario;
+  hello.params = actor::env::ScenarioParamsToKeyValues(scenario, env_cfg.params);
+  hello.spec = actor::macro::MacroEnv(scenario, env_cfg.params, env_cfg.macro, 0).task();
+  const auto h = t.Request(common::EncodeHello(hello), std::chrono::milliseconds(20000));
+  ASSERT_TRUE(h.has_value());
+  ASSERT_EQ(common::DecodeReply(*h, hr), "");
+  ASSERT_TRUE(hr.hello && hr.hello->accepted) << (hr.hello ? hr.hello->reason : "");
+  const int64_t version = hr.hello->weights.version;
+  ASSERT_EQ(version, 2) << "resumed at update 2";
+  // report version 0 (about 5 times a second) until weights come, for at most 30 s
+  std::optional<common::WeightsMessage> again;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!again && std::chrono::steady_clock::now() < deadline) {
+    ASSERT_TRUE(t.Send(common::EncodeHeartbeat({hello.worker_id, 0, 0, 0, 0, 0})));
+    const auto b = t.PollBroadcast(std::chrono::milliseconds(200));
+    common::BroadcastDecoded msg;
+    if (b && common::DecodeBroadcast(*b, msg).empty() && msg.weights) again = msg.weights;
+  }
+  ASSERT_TRUE(again.has_value()) << "no weights within 30 s";
+  EXPECT_EQ(again->version, version) << "the current weights, not an update's";
+  EXPECT_EQ(again->actor_blob, hr.hello->weights.actor_blob);
+  learner.Signal(SIGINT);
+  EXPECT_EQ(learner.Finish(), 0) << learner.log();
+  EXPECT_NE(learner.log().find("worker 0 still acts with weights version 0 (current 2); sending them again"),
+            std::string::npos)
+      << learner.log();
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_GE(acc.at("transport").at("weights_resent").get<int>(), 1);
+  EXPECT_EQ(acc.at("version").get<int>(), 2) << "no update happened: the broadcast was a resend";
   fs::remove_all(run);
 }
 
