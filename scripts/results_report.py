@@ -197,11 +197,12 @@ def main():
                         f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
             dats.append(dat)
             title = ("plain PD" if g[1] == "off" else "avoiding PD, " + g[1]) + ", gamma " + g[0]
-            plots.append("'%s' using 1:2 with linespoints pt 7 title '%s', '' using 1:2:3 with labels offset 1,1 notitle"
-                         % (dat, title))
+            color = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"][k % 8]
+            plots.append("'%s' using 1:2 with linespoints pt 7 lc rgb '%s' title '%s', '' using 1:2:3 with labels offset 1,1 notitle"
+                         % (dat, color, title))
         script = ("set terminal pngcairo noenhanced size 800,500; set output '%s'; set title 'simple_spread macro: score vs "
                   "collisions over cost_limit (labels)'; set xlabel 'collisions / episode (eval)'; set ylabel "
-                  "'normalized score (eval)'; set grid; set key bottom right; plot %s" % (png, ", ".join(plots)))
+                  "'normalized score (eval)'; set grid; set key bottom right; set offsets 0, 0.2, 0.02, 0.02; plot %s" % (png, ", ".join(plots)))
         if os.system("gnuplot -e \"%s\" 2>/dev/null" % script) != 0:
             print("results_report: gnuplot failed for the trade-off plot", file=sys.stderr)
         for dat in dats:
