@@ -343,6 +343,10 @@ struct WorkerTransport::Impl {
   }
 };
 
+void WorkerTransport::SetLinger(std::chrono::milliseconds max_wait) {
+  impl_->push.set(zmq::sockopt::linger, static_cast<int>(max_wait.count()));
+}
+
 WorkerTransport::WorkerTransport(const std::string& connect_address, const TransportConfig& c)
     : impl_(std::make_unique<Impl>()) {
   c.Validate();

@@ -109,6 +109,9 @@ class WorkerTransport {
   bool Send(std::string&& bytes, bool wait = true);
   // Waits up to `timeout` for a broadcast; nullopt when none came.
   std::optional<std::string> PollBroadcast(std::chrono::milliseconds timeout);
+  // From now on, closing waits up to `max_wait` for queued worker messages to go out (the
+  // config's linger_ms, 0 by default, drops them at once).
+  void SetLinger(std::chrono::milliseconds max_wait);
   // Why the learner's handshakes fail for good ("" while none did): it refused this worker's
   // CURVE key, or one side uses CURVE and the other does not.
   std::string refusal();

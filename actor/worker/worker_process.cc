@@ -302,6 +302,10 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       last_heartbeat = Clock::now();
     }
   }
+  // the last rollout and the goodbye are queued just before the process exits: give them up to
+  // 2 s to leave (with the default linger 0 they were dropped at exit whenever the socket was
+  // still busy with the previous message, and the learner missed the goodbye)
+  transport.SetLinger(std::chrono::milliseconds(2000));
   flush(true);
   // what the learner would not take in time at the stop is lost like a full buffer's overflow
   for (const common::EpisodeRecord& e : pending) dropped_buffer += static_cast<int64_t>(e.transitions.size());
