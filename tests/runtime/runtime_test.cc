@@ -245,7 +245,7 @@ TEST(RuntimeTest, TrainRunsLearnerAndTwoWorkerProcessesOverLoopbackTcp) {
 
 TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
   const fs::path run = TempDir("bad_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(43000 + ::getpid() % 9000);
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
   Child learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
                 " --expected-workers 1 " + kSmallRun + " > /dev/null 2>&1");
   common::WorkerTransport attacker(addr, common::TransportConfig{});
@@ -287,7 +287,7 @@ TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
 
 TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
   const fs::path run = TempDir("apart_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(41000 + ::getpid() % 9000);
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
   Child learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
                 " --expected-workers 2 " + kSmallRun + " > " + run.string() + ".learner.log 2>&1");
   Child w0(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
@@ -328,7 +328,7 @@ TEST(RuntimeTest, CtrlCWritesAFinalCheckpointAndStopsEveryProcessCleanly) {
 
 TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
   const fs::path run = TempDir("resume_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(44000 + ::getpid() % 9000);
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
   const std::string learner_cmd = kCli + " learner --bind " + addr + " --run-dir " + run.string() +
                                   " --expected-workers 2 updates=12 checkpoint_every=2 batch_size=1000 num_envs=4 "
                                   "ppo_epochs=2 eval_every_episodes=0 env_steps=0";
