@@ -189,6 +189,10 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   Clock::time_point last_tick = Clock::now();
   Clock::time_point last_weights_sent = Clock::now();  // the last weights broadcast
   int64_t weights_resent = 0;                          // broadcasts repeated for workers behind
+  const auto publish_weights = [&] {
+    transport.Publish("w", common::EncodeWeightsBroadcast(current));
+    last_weights_sent = Clock::now();
+  };
   std::string stop_reason;
   bool draining = false;
 
@@ -358,8 +362,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         resend = resend || behind;
       }
       if (resend) {
-        transport.Publish("w", common::EncodeWeightsBroadcast(current));
-        last_weights_sent = Clock::now();
+        publish_weights();
         ++weights_resent;
       }
     }
@@ -392,8 +395,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       next_eval_at += sc.eval_every_episodes;
     }
     make_weights();
-    transport.Publish("w", common::EncodeWeightsBroadcast(current));
-    last_weights_sent = Clock::now();
+    publish_weights();
     if (!eval_returns.empty()) {
       last_eval_return = Mean(eval_returns);
       last_eval_team = Mean(eval_team);

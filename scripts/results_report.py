@@ -52,6 +52,10 @@ def random_return(scenario):
     return sum(vals) / len(vals) if vals else float("nan")
 
 
+def normalize(v, anchor):
+    return (v - anchor["random"]) / (anchor["oracle"] - anchor["random"])
+
+
 def first_reach(metrics_path, column, anchor, level):
     """Env steps at the first periodic evaluation whose normalized score reaches `level`."""
     with open(metrics_path) as f:
@@ -59,8 +63,7 @@ def first_reach(metrics_path, column, anchor, level):
             v = row.get(column, "")
             if v == "":
                 continue
-            score = (float(v) - anchor["random"]) / (anchor["oracle"] - anchor["random"])
-            if score >= level:
+            if normalize(float(v), anchor) >= level:
                 return int(float(row["env_steps"]))
     return None
 
@@ -74,7 +77,7 @@ def first_reach_train(metrics_path, column, anchor, level, window=10):
             v = row.get(column, "")
             if v in ("", "nan"):
                 continue
-            recent = (recent + [(float(v) - anchor["random"]) / (anchor["oracle"] - anchor["random"])])[-window:]
+            recent = (recent + [normalize(float(v), anchor)])[-window:]
             if len(recent) == window and sum(recent) / window >= level:
                 return int(float(row["env_steps"]))
     return None
@@ -124,7 +127,7 @@ def main():
             "gamma": "%g" % float(kv.get("gamma", "0.99")),
         }
         if anchor:
-            row["score"] = (m - anchor["random"]) / (anchor["oracle"] - anchor["random"])
+            row["score"] = normalize(m, anchor)
             reach = [first_reach(os.path.join(s["dir"], "metrics.csv"), anchor["curve"], anchor, 0.7) for s in seeds]
             row["reach07"] = reach
             row["reach07_train"] = [first_reach_train(os.path.join(s["dir"], "metrics.csv"), anchor["train_curve"], anchor, 0.7)
