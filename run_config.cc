@@ -77,6 +77,11 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
                                   "set env_steps > 0 or " + key + "=constant");
     }
   }
+  if (rc.learner.batch_size_end > 0 && s.env_steps_budget == 0) {
+    throw std::invalid_argument("batch_size_end=" + std::to_string(rc.learner.batch_size_end) +
+                                " grows the batch over the env_steps budget, which is 0 (no limit); set env_steps > 0 "
+                                "or batch_size_end=0 (a constant batch)");
+  }
   try {
     rc.params = actor::env::ParseScenarioParams(rc.scenario, kv);
   } catch (const std::invalid_argument& e) {

@@ -478,9 +478,10 @@ void ToProto(const WeightsMessage& m, pb::WeightsUpdate* w) {
   w->set_actor_blob(m.actor_blob);
   w->set_eval_round(m.eval_round);
   w->set_eval_episodes(m.eval_episodes);
+  w->set_env_steps_per_version(m.env_steps_per_version);
 }
 WeightsMessage FromProto(const pb::WeightsUpdate& w) {
-  return WeightsMessage{w.version(), w.actor_blob(), w.eval_round(), w.eval_episodes()};
+  return WeightsMessage{w.version(), w.actor_blob(), w.eval_round(), w.eval_episodes(), w.env_steps_per_version()};
 }
 }  // namespace
 

@@ -103,6 +103,7 @@ struct WeightsMessage {
   std::string actor_blob;           // WeightsBlob serialization
   uint32_t eval_round = 0;
   uint32_t eval_episodes = 0;
+  int64_t env_steps_per_version = 0;  // pacing from this version on (0: keep the ConfigReply's)
 };
 
 struct HelloReplyMessage {

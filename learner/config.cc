@@ -45,6 +45,10 @@ void LearnerConfig::Validate() const {
   ppo.Validate();
   policy.Validate();
   if (batch_size < 1) throw std::invalid_argument("batch_size must be >= 1");
+  if (batch_size_end < 0) {
+    throw std::invalid_argument("batch_size_end=" + std::to_string(batch_size_end) +
+                                " (allowed: 0 for a constant batch, or a batch size >= 1)");
+  }
   if (batch_unit != "env_steps" && batch_unit != "transitions") {
     throw std::invalid_argument("batch_unit='" + batch_unit + "' (allowed: env_steps, transitions)");
   }
@@ -64,7 +68,7 @@ const std::vector<std::string>& LearnerKeys() {
       "lr_schedule", "entropy_schedule", "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
       "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
-      "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_unit", "max_policy_lag", "seed",
+      "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_size_end", "batch_unit", "max_policy_lag", "seed",
       "keep_checkpoints", "checkpoint_every", "torch_threads", "update_threads"};
   return kKeys;
 }
@@ -115,6 +119,7 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "lagrange_lr") p.lagrange_lr = ParseDouble(k, v, 1e-12, 1e6);
     else if (k == "lagrange_init") p.lagrange_init = ParseDouble(k, v, 0.0, 1e9);
     else if (k == "batch_size") c.batch_size = static_cast<int>(ParseInt(k, v, 1, 100000000));
+    else if (k == "batch_size_end") c.batch_size_end = static_cast<int>(ParseInt(k, v, 0, 100000000));
     else if (k == "batch_unit") c.batch_unit = ParseChoice(k, v, {"env_steps", "transitions"});
     else if (k == "max_policy_lag") c.max_policy_lag = static_cast<int>(ParseInt(k, v, 0, 1000000));
     else if (k == "seed") c.seed = static_cast<uint64_t>(ParseInt(k, v, 0, INT64_MAX));
@@ -151,7 +156,8 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"layers", std::to_string(c.policy.mlp.layers)}, {"activation", c.policy.mlp.activation},
       {"feature_norm", b(c.policy.mlp.feature_norm)}, {"actor_agent_id", b(c.policy.actor_agent_id)},
       {"log_std_init", Num(c.policy.log_std_init)},
-      {"batch_size", std::to_string(c.batch_size)}, {"batch_unit", c.batch_unit},
+      {"batch_size", std::to_string(c.batch_size)},
+      {"batch_size_end", std::to_string(c.batch_size_end)}, {"batch_unit", c.batch_unit},
       {"max_policy_lag", std::to_string(c.max_policy_lag)}, {"seed", std::to_string(c.seed)},
       {"keep_checkpoints", std::to_string(c.keep_checkpoints)},
       {"checkpoint_every", std::to_string(c.checkpoint_every)},

@@ -59,6 +59,9 @@ struct LearnerConfig {
   common::PolicyConfig policy;
   int batch_size = 3200;            // update batch size in `batch_unit`s, >= 1 (reference: 128 x 25)
   std::string batch_unit = "env_steps";  // "env_steps" or "transitions"
+  // > 0: the batch grows linearly from batch_size to batch_size_end over the env-steps budget
+  // (small batches, many updates while the policy is poor; large ones late); 0: constant
+  int batch_size_end = 0;
   int max_policy_lag = 4;           // drop transitions older than this many versions, >= 0
   uint64_t seed = 1;                // network init and minibatch shuffling
   int keep_checkpoints = 3;         // newest checkpoints kept, >= 1
@@ -78,7 +81,7 @@ struct LearnerConfig {
 // entropy_coef, lr_schedule, entropy_schedule, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
 // critic_per_agent, cost_limit, lagrange_lr, lagrange_init, hidden, layers, activation,
-// feature_norm, actor_agent_id, log_std_init, batch_size,
+// feature_norm, actor_agent_id, log_std_init, batch_size, batch_size_end,
 // batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads, update_threads) and removes
 // them from `kv`; validates. Throws std::invalid_argument naming the key.
 void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& config);

@@ -115,9 +115,16 @@ int Learner::AddEpisode(std::span<const common::MacroTransition> ts, int env_ste
   return static_cast<int>(ts.size());
 }
 
+int64_t Learner::CurrentBatchSize() const {
+  if (config_.batch_size_end <= 0 || config_.schedule_env_steps <= 0) return config_.batch_size;
+  const double done = std::min(1.0, static_cast<double>(counters_.env_steps - pending_env_steps_) /
+                                        static_cast<double>(config_.schedule_env_steps));
+  return std::llround(config_.batch_size + (config_.batch_size_end - config_.batch_size) * done);
+}
+
 bool Learner::ReadyToUpdate() const {
   const int64_t have = config_.batch_unit == "env_steps" ? pending_env_steps_ : pending_transitions_;
-  return have >= config_.batch_size;
+  return have >= CurrentBatchSize();
 }
 
 common::WeightsBlob Learner::ExportWeights() { return policy_->Export(counters_.version); }

@@ -65,7 +65,10 @@ class Learner {
   // dropped whole (GAE needs whole trajectories) and counted. Returns the transitions accepted.
   // Throws std::invalid_argument when a transition does not fit the task.
   int AddEpisode(std::span<const common::MacroTransition> transitions, int env_steps);
-  // True once the pending episodes reach batch_size (in batch_unit).
+  // The batch the next update waits for (in batch_unit): batch_size, or with batch_size_end the
+  // linear ramp at the env steps trained before the pending episodes.
+  int64_t CurrentBatchSize() const;
+  // True once the pending episodes reach CurrentBatchSize().
   bool ReadyToUpdate() const;
   // Runs PPO on the pending episodes and bumps the version. Requires pending data.
   UpdateStats Update();

@@ -172,6 +172,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     current.eval_round = eval_round;
     const int n = sc.expected_workers > 0 ? sc.expected_workers : std::max<int>(1, static_cast<int>(workers.size()));
     current.eval_episodes = static_cast<uint32_t>(std::max(1, (sc.eval_episodes + n - 1) / n));
+    // the pacing follows a growing batch (batch_size_end): each worker's share of this batch
+    const int64_t base = config.batch_size;
+    current.env_steps_per_version =
+        sc.env_steps_per_version > 0
+            ? (sc.env_steps_per_version * learner.CurrentBatchSize() + base - 1) / base
+            : 0;
   };
   make_weights();
 

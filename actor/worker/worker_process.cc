@@ -103,6 +103,13 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   Clock::time_point last_broadcast = Clock::now();
   uint32_t eval_round = hreply->hello->weights.eval_round;
   uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
+  // env steps per version before pausing: the ConfigReply's, then each broadcast's (a growing
+  // batch grows it); 0: unpaced
+  int64_t pace_steps = run.env_steps_per_version;
+  const auto follow_pacing = [&](const common::WeightsMessage& w) {
+    if (run.env_steps_per_version > 0 && w.env_steps_per_version > 0) pace_steps = w.env_steps_per_version;
+  };
+  follow_pacing(hreply->hello->weights);
 
   // 3. step, push, apply weights
   std::vector<common::EpisodeRecord> pending;  // oldest first
@@ -192,6 +199,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       }
       if (msg.weights && msg.weights->version > worker.policy_version()) {
         worker.LoadWeights(common::WeightsBlob::Parse(msg.weights->actor_blob));
+        follow_pacing(*msg.weights);
         steps_at_version = finished_steps;
         ++versions_received;
         if (msg.weights->eval_round > eval_round) {
@@ -235,6 +243,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       }
       learner_id = c2->config->learner_id;
       worker.LoadWeights(common::WeightsBlob::Parse(h2->hello->weights.actor_blob));
+      follow_pacing(h2->hello->weights);
       ++versions_received;
       eval_round = h2->hello->weights.eval_round;
       steps_at_version = finished_steps;
@@ -249,8 +258,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
 
     // on-policy pacing: after env_steps_per_version steps of finished episodes on one version,
     // wait for the next
-    if (run.env_steps_per_version > 0 &&
-        finished_steps - steps_at_version >= run.env_steps_per_version &&
+    if (pace_steps > 0 &&
+        finished_steps - steps_at_version >= pace_steps &&
         (paused_since == Clock::time_point{} || Clock::now() - paused_since < std::chrono::seconds(5))) {
       // (a pause longer than 5 s means the learner waits for data that other, missing workers
       // would have sent: go on with one more share rather than deadlock)

@@ -58,6 +58,10 @@ TEST(TrainCommandTest, BadKeysAndValuesNameTheKey) {
   r = RunCli("train --dry-run lr_schedule=linear env_steps=0");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("lr_schedule=linear runs over the env_steps budget"), std::string::npos) << r.output;
+  r = RunCli("train --dry-run batch_size_end=9600 env_steps=0");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("batch_size_end=9600 grows the batch over the env_steps budget"), std::string::npos)
+      << r.output;
   r = RunCli("train --dry-run entropy_schedule=linear env_steps=1000");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("entropy_schedule=linear\n"), std::string::npos) << r.output;

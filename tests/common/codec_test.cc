@@ -252,6 +252,9 @@ TEST(CodecTest, ControlMessagesRoundTrip) {
   BroadcastDecoded b;
   ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({9, "w", 1, 2}), b), "");
   EXPECT_EQ(b.weights->version, 9);
+  EXPECT_EQ(b.weights->env_steps_per_version, 0) << "unset: the worker keeps the ConfigReply's pacing";
+  ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({10, "w", 1, 2, 1200}), b), "");
+  EXPECT_EQ(b.weights->env_steps_per_version, 1200);
   ASSERT_EQ(DecodeBroadcast(EncodeStopBroadcast("budget"), b), "");
   EXPECT_EQ(*b.stop_reason, "budget");
 }

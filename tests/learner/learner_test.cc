@@ -404,6 +404,65 @@ TEST(LearnerTest, LinearSchedulesScaleTheRatesAndTheEntropyWeightByTheBudgetLeft
   EXPECT_EQ(unbounded.Update().lr, lc.ppo.lr);
 }
 
+TEST(LearnerTest, AGrowingBatchWaitsForTheRampAtTheEnvStepsTrainedSoFar) {
+  CostBandit bandit;
+  LearnerConfig lc = BanditConfig(-1.0);
+  lc.batch_unit = "env_steps";  // one-step episodes: one env step per transition
+  lc.batch_size = 256;
+  lc.batch_size_end = 768;
+  lc.schedule_env_steps = 1024;
+  Learner l(bandit.task, lc);
+  EXPECT_EQ(l.CurrentBatchSize(), 256);
+  CostBandit::Collect(l, 255);
+  EXPECT_FALSE(l.ReadyToUpdate());
+  CostBandit::Collect(l, 1);
+  ASSERT_TRUE(l.ReadyToUpdate());
+  l.Update();
+  // 256 of 1024 env steps trained: 256 + (768 - 256) / 4
+  EXPECT_EQ(l.CurrentBatchSize(), 384);
+  CostBandit::Collect(l, 383);
+  EXPECT_EQ(l.CurrentBatchSize(), 384) << "the ramp reads the steps trained before the pending ones";
+  EXPECT_FALSE(l.ReadyToUpdate());
+  CostBandit::Collect(l, 1);
+  ASSERT_TRUE(l.ReadyToUpdate());
+  l.Update();
+  CostBandit::Collect(l, 640);  // 1280 env steps in all, past the budget
+  l.Update();
+  EXPECT_EQ(l.CurrentBatchSize(), 768) << "past the budget it stays at batch_size_end";
+  // batch_size_end 0, or no budget: constant
+  lc.batch_size_end = 0;
+  Learner constant(bandit.task, lc);
+  CostBandit::Collect(constant, 256);
+  constant.Update();
+  EXPECT_EQ(constant.CurrentBatchSize(), 256);
+  lc.batch_size_end = 768;
+  lc.schedule_env_steps = 0;
+  Learner unbounded(bandit.task, lc);
+  CostBandit::Collect(unbounded, 256);
+  unbounded.Update();
+  EXPECT_EQ(unbounded.CurrentBatchSize(), 256);
+}
+
+TEST(LearnerConfigTest, BatchSizeEndParsesRoundTripsAndNamesWhatIsAllowed) {
+  LearnerConfig c;
+  EXPECT_EQ(c.batch_size_end, 0);
+  common::KeyValues kv = {{"batch_size_end", "9600"}};
+  ApplyLearnerOverrides(kv, c);
+  EXPECT_TRUE(kv.empty());
+  EXPECT_EQ(c.batch_size_end, 9600);
+  LearnerConfig back;
+  common::KeyValues saved = LearnerConfigToKeyValues(c);
+  ApplyLearnerOverrides(saved, back);
+  EXPECT_EQ(back.batch_size_end, 9600);
+  kv = {{"batch_size_end", "-5"}};
+  try {
+    ApplyLearnerOverrides(kv, c);
+    ADD_FAILURE() << "a negative batch is not allowed";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("batch_size_end"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LearnerConfigTest, ScheduleKeysParseRoundTripAndNameWhatIsAllowed) {
   LearnerConfig c;
   EXPECT_EQ(c.ppo.lr_schedule, "constant");
