@@ -125,6 +125,9 @@ def main():
             "avoid": "off" if float(kv.get("avoid_radius", "0")) == 0 else
                      "radius %g gain %g" % (float(kv["avoid_radius"]), float(kv.get("avoid_gain", "2"))),
             "gamma": "%g" % float(kv.get("gamma", "0.99")),
+            # env steps per update: constant, or growing (batch_size_end; runs from before it: constant)
+            "batch": kv.get("batch_size", "3200") if int(kv.get("batch_size_end", "0")) == 0 else
+                     "%s->%s" % (kv.get("batch_size"), kv.get("batch_size_end")),
         }
         if anchor:
             row["score"] = normalize(m, anchor)
@@ -152,9 +155,10 @@ def main():
         "are the mean over seeds (± std over seeds). Normalized score = (R - R_random) / (R_oracle - "
         "R_random) with the anchors of issue 8: simple_spread N=3 team distance return random -52.39, "
         "oracle -13.23; simple agent return random -38.75, oracle -7.07. Steps to 0.7 (eval): env steps at the first periodic "
-        "deterministic evaluation (10 episodes every 5,000 training episodes, ~125k env steps) scoring at "
-        "least 0.7 normalized; (train): the first update where the mean normalized training return (stochastic "
-        "policy) of the last 10 updates (~32k env steps) reaches 0.7, a finer grid.",
+        "deterministic evaluation (10 episodes every 5,000 training episodes, ~125k env steps, unless the "
+        "experiment's overrides say otherwise) scoring at least 0.7 normalized; (train): the first update where the "
+        "mean normalized training return (stochastic policy) of the last 10 updates (16k-96k env steps with the "
+        "batches used here) reaches 0.7, a finer grid.",
         "",
         "Scenarios without anchors show, in place of the normalized score, the mean return over agents of a "
         "uniformly random primitive policy on the same env (2,000 episodes, `macmappo rollout --policy random "
@@ -173,33 +177,35 @@ def main():
             fmt_reach(r["reach07"]), fmt_reach(r["reach07_train"])))
     # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
     trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None
-             and r["name"].startswith("spread_macro")]
+             and r["name"].startswith("spread_macro") and "eval1000" not in r["name"]]
     cost_lines = []
     if any(r["cost_limit"] != "none" for r in trade):
-        trade.sort(key=lambda r: (r["gamma"], r["avoid"] != "off", r["avoid"],
+        trade.sort(key=lambda r: (r["gamma"], r["batch"], r["avoid"] != "off", r["avoid"],
                                   float("inf") if r["cost_limit"] == "none" else float(r["cost_limit"])))
         cost_lines += ["", "## Cost as a constraint (PPO-Lagrangian), simple_spread macro", "",
                   "`cost_limit` = allowed collisions per episode; collisions and score from the same 100 "
-                  "deterministic evaluation episodes per seed; gamma = the discount per primitive step; lambda = the "
+                  "deterministic evaluation episodes per seed; gamma = the discount per primitive step; batch = env steps "
+                  "per update (a->b: growing, batch_size_end); lambda = the "
                   "Lagrange multiplier at the last update; "
                   "avoidance: the PD controller steers clear of the other agents (avoid_radius, avoid_gain; docs/macro.md).",
-                  "", "| experiment | gamma | avoidance | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  "", "| experiment | gamma | batch | avoidance | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in trade:
-            cost_lines.append("| %s | %s | %s | %s | %d | %.2f | %.3f | %.3f |" % (
-                r["name"], r["gamma"], r["avoid"], r["cost_limit"], r["seeds"], r["collisions"], r["score"], r["lagrange"]))
+            cost_lines.append("| %s | %s | %s | %s | %s | %d | %.2f | %.3f | %.3f |" % (
+                r["name"], r["gamma"], r["batch"], r["avoid"], r["cost_limit"], r["seeds"], r["collisions"], r["score"], r["lagrange"]))
         # one curve per controller setting and discount
-        groups = sorted({(r["gamma"], r["avoid"]) for r in trade}, key=lambda g: (g[0], g[1] != "off", g[1]))
+        groups = sorted({(r["gamma"], r["avoid"], r["batch"]) for r in trade},
+                        key=lambda g: (g[0], g[2], g[1] != "off", g[1]))
         dats, plots = [], []
         png = os.path.join(img, "results_spread_cost_tradeoff.png")
         for k, g in enumerate(groups):
             dat = os.path.join(img, "results_tradeoff_%d.dat" % k)
             with open(dat, "w") as f:
                 for r in trade:
-                    if (r["gamma"], r["avoid"]) == g:
+                    if (r["gamma"], r["avoid"], r["batch"]) == g:
                         f.write("%g %g %s\n" % (r["collisions"], r["score"], "none" if r["cost_limit"] == "none" else r["cost_limit"]))
             dats.append(dat)
-            title = ("plain PD" if g[1] == "off" else "avoiding PD, " + g[1]) + ", gamma " + g[0]
+            title = ("plain PD" if g[1] == "off" else "avoiding PD, " + g[1]) + ", gamma " + g[0] + ", batch " + g[2]
             color = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666"][k % 8]
             plots.append("'%s' using 1:2 with linespoints pt 7 lc rgb '%s' title '%s', '' using 1:2:3 with labels offset 1,1 notitle"
                          % (dat, color, title))
