@@ -125,6 +125,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   Clock::time_point last_failed_send{};
   int64_t finished_transitions = 0;  // transitions of finished training episodes
   Clock::time_point paused_since{};
+  int64_t pauses_ran_out = 0;     // pacing pauses that ended without new weights (5 s)
   std::optional<std::string> pushed_back;  // a broadcast received while pausing
   std::string stop_reason = "local stop";
   double step_s = 0.0, encode_s = 0.0, send_s = 0.0;  // where the loop's time goes
@@ -275,6 +276,11 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
 
     if (paused_since != Clock::time_point{} && Clock::now() - paused_since >= std::chrono::seconds(5)) {
       steps_at_version = finished_steps;
+      if (pauses_ran_out++ == 0) {
+        spdlog::warn("worker {}: no new weights 5 s after its share of a batch ({} env steps) on version {}; going "
+                     "on (the learner waits for more data than the workers' shares: missing workers?)",
+                     wc.worker_id, pace_steps, worker.policy_version());
+      }
     }
     paused_since = Clock::time_point{};
 
@@ -325,8 +331,10 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
                                         unfinished}));
   rusage usage{};
   ::getrusage(RUSAGE_SELF, &usage);
-  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer; peak RSS {:.0f} MB",
-               wc.worker_id, stop_reason, sent_total, dropped_buffer, static_cast<double>(usage.ru_maxrss) / 1024.0);
+  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer; pacing pauses "
+               "that ran out: {}; peak RSS {:.0f} MB",
+               wc.worker_id, stop_reason, sent_total, dropped_buffer, pauses_ran_out,
+               static_cast<double>(usage.ru_maxrss) / 1024.0);
   const double loop_s = std::max(1e-9, std::chrono::duration<double>(Clock::now() - loop_start).count());
   spdlog::info("worker {}: time: stepping {:.0f}%, encoding {:.0f}%, sending {:.0f}%, the rest (control, "
                "pauses) {:.0f}%",

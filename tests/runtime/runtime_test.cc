@@ -6,12 +6,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <future>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -375,6 +378,43 @@ TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
   learner.Signal(SIGINT);
   EXPECT_EQ(learner.Finish(), 0) << learner.log();
   EXPECT_EQ(worker.Finish(), 0) << worker.log();
+  fs::remove_all(run);
+}
+
+// A growing batch (batch_size_end): the learner waits for more env steps each update, and each
+// weights broadcast tells the workers their share of the batch now, so a paced worker never sits
+// out the 5-s pause (with the first batch's share it did, every update after the first).
+TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfEachVersion) {
+  const fs::path run = TempDir("growing_run");
+  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
+  PipedChild learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+                     " --expected-workers 1 batch_size=400 batch_size_end=2000 env_steps=12000 num_envs=4 "
+                     "ppo_epochs=1 eval_every_episodes=0 pace=true");
+  PipedChild worker(kCli + " worker --connect " + addr);
+  EXPECT_EQ(learner.Finish(), 0) << learner.log();
+  EXPECT_EQ(worker.Finish(), 0) << worker.log();
+  EXPECT_EQ(worker.log().find("no new weights 5 s after its share"), std::string::npos) << worker.log();
+  EXPECT_NE(worker.log().find("pacing pauses that ran out: 0;"), std::string::npos) << worker.log();
+  // the batches grew: the first update took ~400 env steps, the last well over 1,000
+  std::ifstream m(run / "metrics.csv");
+  std::string header, line, last;
+  std::getline(m, header);
+  std::vector<std::string> cols;
+  for (std::stringstream h(header); std::getline(h, line, ',');) cols.push_back(line);
+  const auto col = std::find(cols.begin(), cols.end(), "batch_env_steps") - cols.begin();
+  ASSERT_LT(col, static_cast<long>(cols.size())) << header;
+  const auto field = [&](const std::string& row) {
+    std::stringstream r(row);
+    std::string f;
+    for (long i = 0; i <= col; ++i) std::getline(r, f, ',');
+    return std::stol(f);
+  };
+  std::string first;
+  std::getline(m, first);
+  while (std::getline(m, line)) last = line;
+  ASSERT_FALSE(last.empty());
+  EXPECT_LT(field(first), 600);
+  EXPECT_GT(field(last), 1000);
   fs::remove_all(run);
 }
 
