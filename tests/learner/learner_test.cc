@@ -404,6 +404,17 @@ TEST(LearnerTest, LinearSchedulesScaleTheRatesAndTheEntropyWeightByTheBudgetLeft
   EXPECT_EQ(unbounded.Update().lr, lc.ppo.lr);
 }
 
+// ApplyLearnerOverrides(kv) must throw std::invalid_argument whose message holds every part.
+void ExpectRejected(common::KeyValues kv, const std::vector<std::string>& parts) {
+  LearnerConfig c;
+  try {
+    ApplyLearnerOverrides(kv, c);
+    ADD_FAILURE() << "accepted " << kv.begin()->first << "=" << kv.begin()->second;
+  } catch (const std::invalid_argument& e) {
+    for (const std::string& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
 TEST(LearnerTest, AGrowingBatchWaitsForTheRampAtTheEnvStepsTrainedSoFar) {
   CostBandit bandit;
   LearnerConfig lc = BanditConfig(-1.0);
@@ -454,13 +465,7 @@ TEST(LearnerConfigTest, BatchSizeEndParsesRoundTripsAndNamesWhatIsAllowed) {
   common::KeyValues saved = LearnerConfigToKeyValues(c);
   ApplyLearnerOverrides(saved, back);
   EXPECT_EQ(back.batch_size_end, 9600);
-  kv = {{"batch_size_end", "-5"}};
-  try {
-    ApplyLearnerOverrides(kv, c);
-    ADD_FAILURE() << "a negative batch is not allowed";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("batch_size_end"), std::string::npos) << e.what();
-  }
+  ExpectRejected({{"batch_size_end", "-5"}}, {"batch_size_end"});  // a negative batch
 }
 
 TEST(LearnerConfigTest, ScheduleKeysParseRoundTripAndNameWhatIsAllowed) {
@@ -475,14 +480,7 @@ TEST(LearnerConfigTest, ScheduleKeysParseRoundTripAndNameWhatIsAllowed) {
   ApplyLearnerOverrides(saved, back);
   EXPECT_EQ(back.ppo.lr_schedule, "linear");
   EXPECT_EQ(back.ppo.entropy_schedule, "linear");
-  kv = {{"lr_schedule", "cosine"}};
-  try {
-    ApplyLearnerOverrides(kv, c);
-    ADD_FAILURE() << "cosine is not a schedule";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("lr_schedule"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("constant"), std::string::npos) << e.what();
-  }
+  ExpectRejected({{"lr_schedule", "cosine"}}, {"lr_schedule", "constant"});  // not a schedule
 }
 
 TEST(LagrangianTest, TheMultiplierFollowsTheMeasuredCostAndStaysNonNegative) {

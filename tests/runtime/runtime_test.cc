@@ -157,28 +157,39 @@ void ExpectNothingLost(const json& acc) {
       << acc.dump(1);
 }
 
+// The cells of one metrics.csv column, one per update (empty when the column is missing).
+std::vector<std::string> MetricsColumn(const fs::path& run, const std::string& column) {
+  std::ifstream m(run / "metrics.csv");
+  std::string header, line;
+  std::getline(m, header);
+  std::vector<std::string> names;
+  for (std::stringstream h(header); std::getline(h, line, ',');) names.push_back(line);
+  const size_t col = static_cast<size_t>(std::find(names.begin(), names.end(), column) - names.begin());
+  std::vector<std::string> cells;
+  if (col == names.size()) return cells;
+  while (std::getline(m, line)) {
+    std::stringstream r(line);
+    std::string cell;
+    for (size_t i = 0; i <= col; ++i) std::getline(r, cell, ',');
+    cells.push_back(cell);
+  }
+  return cells;
+}
+
 // Checks the run directory of a finished run with `n_workers` clean workers.
 void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
   // metrics: one row per update
   std::ifstream m(run / "metrics.csv");
-  std::string header, line;
+  std::string header;
   std::getline(m, header);
   for (const char* col : {"update", "env_steps", "episodes", "train_return", "eval_return", "cost",
                           "macro_actions_per_episode", "env_steps_per_second", "policy_lag_mean"}) {
     EXPECT_NE(header.find(col), std::string::npos) << col;
   }
-  int rows = 0;
-  bool saw_eval = false;
-  while (std::getline(m, line)) {
-    ++rows;
-    std::stringstream ss(line);
-    std::string cell;
-    for (int c = 0; c < 6 && std::getline(ss, cell, ','); ++c) {
-      if (c == 5 && !cell.empty()) saw_eval = true;
-    }
-  }
-  EXPECT_EQ(rows, updates);
-  EXPECT_TRUE(saw_eval) << "an evaluation round was reported";
+  const std::vector<std::string> evals = MetricsColumn(run, "eval_return");
+  EXPECT_EQ(static_cast<int>(evals.size()), updates);
+  EXPECT_TRUE(std::any_of(evals.begin(), evals.end(), [](const std::string& e) { return !e.empty(); }))
+      << "an evaluation round was reported";
   // a checkpoint
   bool ckpt = false;
   for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
@@ -396,25 +407,10 @@ TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfEachVersion) {
   EXPECT_EQ(worker.log().find("no new weights 5 s after its share"), std::string::npos) << worker.log();
   EXPECT_NE(worker.log().find("pacing pauses that ran out: 0;"), std::string::npos) << worker.log();
   // the batches grew: the first update took ~400 env steps, the last well over 1,000
-  std::ifstream m(run / "metrics.csv");
-  std::string header, line, last;
-  std::getline(m, header);
-  std::vector<std::string> cols;
-  for (std::stringstream h(header); std::getline(h, line, ',');) cols.push_back(line);
-  const auto col = std::find(cols.begin(), cols.end(), "batch_env_steps") - cols.begin();
-  ASSERT_LT(col, static_cast<long>(cols.size())) << header;
-  const auto field = [&](const std::string& row) {
-    std::stringstream r(row);
-    std::string f;
-    for (long i = 0; i <= col; ++i) std::getline(r, f, ',');
-    return std::stol(f);
-  };
-  std::string first;
-  std::getline(m, first);
-  while (std::getline(m, line)) last = line;
-  ASSERT_FALSE(last.empty());
-  EXPECT_LT(field(first), 600);
-  EXPECT_GT(field(last), 1000);
+  const std::vector<std::string> batches = MetricsColumn(run, "batch_env_steps");
+  ASSERT_GE(batches.size(), 2u);
+  EXPECT_LT(std::stol(batches.front()), 600);
+  EXPECT_GT(std::stol(batches.back()), 1000);
   fs::remove_all(run);
 }
 
