@@ -228,6 +228,7 @@ std::string EncodeRollout(const RolloutMessage& m, const std::vector<EpisodeReco
     s->set_team_return(ep.stats.team_return);
     s->set_collisions(ep.stats.collisions);
     s->set_evaluation(ep.stats.evaluation);
+    s->set_eval_round(ep.stats.eval_round);
     s->set_terminated(ep.stats.terminated);
     s->set_truncated(ep.stats.truncated);
   }
@@ -328,6 +329,7 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
     ep.stats.team_return = s.team_return();
     ep.stats.collisions = s.collisions();
     ep.stats.evaluation = s.evaluation();
+    ep.stats.eval_round = s.eval_round();
     ep.stats.terminated = s.terminated();
     ep.stats.truncated = s.truncated();
     if (ep.stats.length < 1) return "episode length < 1";

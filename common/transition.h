@@ -71,6 +71,7 @@ struct EpisodeSummary {
   bool terminated = false;
   bool truncated = false;
   bool evaluation = false;            // deterministic evaluation episode
+  uint32_t eval_round = 0;            // evaluation episodes: the round they belong to
   std::vector<double> returns;        // per agent: sum of the macro layer's rewards
   std::vector<double> env_returns;    // per agent: sum of the plain env's rewards
   std::vector<double> costs;          // per agent: sum of costs

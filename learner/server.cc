@@ -140,7 +140,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
                "clip_fraction,explained_variance,actor_grad_norm,critic_grad_norm,lr,batch_transitions,"
                "batch_env_steps,update_s,wall_s,episode_cost,lagrange_multiplier,cost_value_loss,epochs,"
-               "entropy_coef\n";
+               "entropy_coef,eval_env_steps\n";
   }
 
   EventWriter events(sc.run_dir);
@@ -183,9 +183,14 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
 
   // episode statistics since the last update
   std::vector<double> ep_returns, ep_team, ep_costs, ep_collisions, ep_macros, ep_lengths;
+  // evaluation: the env steps each round's weights were trained on, and the episodes of the newest
+  // round so far (a round's episodes may arrive over several updates; each logs the mean of all)
+  std::map<uint32_t, int64_t> eval_round_env_steps;
+  uint32_t eval_acc_round = 0;
   std::vector<double> eval_returns, eval_team;
+  bool eval_fresh = false;
   double last_eval_return = std::nan(""), last_eval_team = std::nan("");
-  int eval_round_seen = -1;
+  int64_t last_eval_env_steps = -1;
   int64_t used = 0;
 
   const Clock::time_point start = Clock::now();
@@ -301,8 +306,15 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     for (const common::EpisodeRecord& ep : msg.rollout->episodes) {
       const common::EpisodeSummary& s = ep.stats;
       if (s.evaluation) {
+        if (s.eval_round < eval_acc_round) continue;  // a straggler of an older round
+        if (s.eval_round > eval_acc_round) {
+          eval_acc_round = s.eval_round;
+          eval_returns.clear();
+          eval_team.clear();
+        }
         eval_returns.push_back(AgentMean(s.returns));
         eval_team.push_back(s.team_return);
+        eval_fresh = true;
         continue;
       }
       const int64_t n = static_cast<int64_t>(ep.transitions.size());
@@ -399,15 +411,18 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     if (next_eval_at >= 0 && learner.counters().episodes >= next_eval_at) {
       ++eval_round;
       next_eval_at += sc.eval_every_episodes;
+      // the weights this round evaluates were trained on what the learner has taken in so far
+      eval_round_env_steps[eval_round] = learner.counters().env_steps - learner.pending_env_steps();
     }
     make_weights();
     publish_weights();
-    if (!eval_returns.empty()) {
+    if (eval_fresh) {
       last_eval_return = Mean(eval_returns);
       last_eval_team = Mean(eval_team);
-      eval_returns.clear();
-      eval_team.clear();
-      eval_round_seen = static_cast<int>(eval_round);
+      const auto at = eval_round_env_steps.find(eval_acc_round);
+      last_eval_env_steps = at != eval_round_env_steps.end() ? at->second : -1;
+      eval_round_env_steps.erase(eval_round_env_steps.begin(), eval_round_env_steps.lower_bound(eval_acc_round));
+      eval_fresh = false;
     }
     const double t = now_s();
     rates.Add(t, learner.counters().env_steps);
@@ -434,7 +449,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             << ',' << Fmt(st.lr) << ',' << st.batch_transitions << ',' << st.batch_env_steps << ','
             << Fmt(update_s) << ',' << Fmt(t) << ',' << Fmt(st.episode_cost) << ','
             << Fmt(st.lagrange_multiplier) << ',' << Fmt(st.cost_value_loss) << ',' << st.epochs << ','
-            << Fmt(st.entropy_coef) << '\n';
+            << Fmt(st.entropy_coef) << ','
+            << (last_eval_env_steps >= 0 ? std::to_string(last_eval_env_steps) : std::string()) << '\n';
     metrics.flush();
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;
@@ -470,7 +486,6 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     ep_collisions.clear();
     ep_macros.clear();
     ep_lengths.clear();
-    (void)eval_round_seen;
     if (learner.counters().updates % config.checkpoint_every == 0) {
       WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
     }

@@ -57,14 +57,16 @@ def normalize(v, anchor):
 
 
 def first_reach(metrics_path, column, anchor, level):
-    """Env steps at the first periodic evaluation whose normalized score reaches `level`."""
+    """Env steps at the first periodic evaluation whose normalized score reaches `level`: those the
+    evaluated weights were trained on (`eval_env_steps`), or, in runs written before that column,
+    those of the update that logged the result (one batch later)."""
     with open(metrics_path) as f:
         for row in csv.DictReader(f):
             v = row.get(column, "")
             if v == "":
                 continue
             if normalize(float(v), anchor) >= level:
-                return int(float(row["env_steps"]))
+                return int(float(row.get("eval_env_steps") or row["env_steps"]))
     return None
 
 

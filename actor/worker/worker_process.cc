@@ -214,6 +214,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
             common::EpisodeRecord r;
             r.stats = e.stats;
             r.stats.evaluation = true;
+            r.stats.eval_round = eval_round;
             pending.push_back(std::move(r));
           }
           if (first_pending == Clock::time_point{}) first_pending = Clock::now();

@@ -170,6 +170,7 @@ TEST(CodecTest, EvaluationEpisodesTravelWithoutTransitionsAndDecodesReuseTheOutp
   eval.transitions.clear();
   eval.stats.evaluation = true;
   eval.stats.episode_id = 10;
+  eval.stats.eval_round = 7;
   m.episodes.push_back(eval);
   const TaskSpec spec = Spec();
   WorkerMessageDecoded d;
@@ -183,6 +184,8 @@ TEST(CodecTest, EvaluationEpisodesTravelWithoutTransitionsAndDecodesReuseTheOutp
     EXPECT_TRUE(d.rollout->episodes[1].transitions.empty());
     EXPECT_TRUE(d.rollout->episodes[1].stats.evaluation);
     EXPECT_EQ(d.rollout->episodes[1].stats.episode_id, 10);
+    EXPECT_EQ(d.rollout->episodes[1].stats.eval_round, 7u);
+    EXPECT_EQ(d.rollout->episodes[0].stats.eval_round, 0u);
   }
   // a smaller rollout into the used output leaves nothing of the bigger one behind
   m.episodes.resize(1);

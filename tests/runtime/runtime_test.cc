@@ -36,9 +36,10 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 const std::string kCli = MACMAPPO_CLI_PATH;
-// a small, fast run: 4 updates of 1,000 env steps on simple_spread
-const std::string kSmallRun =
-    "updates=4 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=60 eval_episodes=2 env_steps=0";
+// a small, fast run: 4 updates of 1,000 env steps on simple_spread, an evaluation round every 60 episodes
+const int kSmallRunEvalEvery = 60;
+const std::string kSmallRun = "updates=4 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=" +
+                              std::to_string(kSmallRunEvalEvery) + " eval_episodes=2 env_steps=0";
 
 fs::path TempDir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
@@ -190,6 +191,24 @@ void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
   EXPECT_EQ(static_cast<int>(evals.size()), updates);
   EXPECT_TRUE(std::any_of(evals.begin(), evals.end(), [](const std::string& e) { return !e.empty(); }))
       << "an evaluation round was reported";
+  // each reported evaluation names the env steps its weights were trained on: those of an earlier
+  // update after which the episode count reached the next multiple of eval_every_episodes
+  const std::vector<std::string> steps = MetricsColumn(run, "env_steps"), episodes = MetricsColumn(run, "episodes"),
+                                 eval_steps = MetricsColumn(run, "eval_env_steps");
+  ASSERT_EQ(eval_steps.size(), evals.size());
+  std::vector<std::string> rounds;  // env_steps of the updates that started a round
+  int64_t next_round_at = kSmallRunEvalEvery;
+  for (size_t i = 0; i < evals.size(); ++i) {
+    EXPECT_EQ(evals[i].empty(), eval_steps[i].empty()) << "row " << i;
+    if (!eval_steps[i].empty()) {
+      EXPECT_NE(std::find(rounds.begin(), rounds.end(), eval_steps[i]), rounds.end())
+          << "row " << i << ": eval_env_steps " << eval_steps[i] << " is not an earlier round's";
+    }
+    if (std::stoll(episodes[i]) >= next_round_at) {
+      rounds.push_back(steps[i]);
+      next_round_at += kSmallRunEvalEvery;
+    }
+  }
   // a checkpoint
   bool ckpt = false;
   for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
