@@ -70,8 +70,8 @@ struct LearnerConfig {
   // threads that train a minibatch's networks (actors, critics, cost critics) side by side;
   // independent networks and losses, so the result does not depend on it, bit for bit
   int update_threads = 2;           // 1..64
-  // the env-steps budget the linear schedules run over (not a key: RunLearnerServer sets it
-  // from its env_steps budget; 0: the schedules keep their start values)
+  // the env-steps budget the linear schedules run over and the last batch (in env steps) fits
+  // (not a key: RunLearnerServer sets it from its env_steps budget; 0: none)
   int64_t schedule_env_steps = 0;
 
   void Validate() const;

@@ -116,10 +116,18 @@ int Learner::AddEpisode(std::span<const common::MacroTransition> ts, int env_ste
 }
 
 int64_t Learner::CurrentBatchSize() const {
-  if (config_.batch_size_end <= 0 || config_.schedule_env_steps <= 0) return config_.batch_size;
-  const double done = std::min(1.0, static_cast<double>(counters_.env_steps - pending_env_steps_) /
-                                        static_cast<double>(config_.schedule_env_steps));
-  return std::llround(config_.batch_size + (config_.batch_size_end - config_.batch_size) * done);
+  if (config_.schedule_env_steps <= 0) return config_.batch_size;
+  const int64_t trained = counters_.env_steps - pending_env_steps_;
+  int64_t batch = config_.batch_size;
+  if (config_.batch_size_end > 0) {
+    const double done = std::min(1.0, static_cast<double>(trained) / static_cast<double>(config_.schedule_env_steps));
+    batch = std::llround(config_.batch_size + (config_.batch_size_end - config_.batch_size) * done);
+  }
+  // the last batch takes the rest of the budget (so every env step of it is trained on) once less
+  // than half a batch would be left after this one: it holds 0.5 to 1.5 batches, never a sliver
+  const int64_t left = config_.schedule_env_steps - trained;
+  if (config_.batch_unit == "env_steps" && left > 0 && left < batch + batch / 2) batch = left;
+  return batch;
 }
 
 bool Learner::ReadyToUpdate() const {

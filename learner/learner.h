@@ -66,7 +66,9 @@ class Learner {
   // Throws std::invalid_argument when a transition does not fit the task.
   int AddEpisode(std::span<const common::MacroTransition> transitions, int env_steps);
   // The batch the next update waits for (in batch_unit): batch_size, or with batch_size_end the
-  // linear ramp at the env steps trained before the pending episodes.
+  // linear ramp at the env steps trained before the pending episodes; in env steps, the rest of
+  // the env-steps budget (schedule_env_steps) once less than half a batch would be left after
+  // it, so the last batch ends at the budget.
   int64_t CurrentBatchSize() const;
   // True once the pending episodes reach CurrentBatchSize().
   bool ReadyToUpdate() const;

@@ -437,6 +437,8 @@ TEST(LearnerTest, AGrowingBatchWaitsForTheRampAtTheEnvStepsTrainedSoFar) {
   CostBandit::Collect(l, 1);
   ASSERT_TRUE(l.ReadyToUpdate());
   l.Update();
+  // 640 trained: the ramp's 576 would leave 384 - 576 < 576 / 2, so the last batch is the rest
+  EXPECT_EQ(l.CurrentBatchSize(), 384);
   CostBandit::Collect(l, 640);  // 1280 env steps in all, past the budget
   l.Update();
   EXPECT_EQ(l.CurrentBatchSize(), 768) << "past the budget it stays at batch_size_end";
@@ -452,6 +454,36 @@ TEST(LearnerTest, AGrowingBatchWaitsForTheRampAtTheEnvStepsTrainedSoFar) {
   CostBandit::Collect(unbounded, 256);
   unbounded.Update();
   EXPECT_EQ(unbounded.CurrentBatchSize(), 256);
+}
+
+TEST(LearnerTest, TheLastBatchTakesTheRestOfTheBudgetOnceLessThanHalfABatchWouldBeLeft) {
+  CostBandit bandit;
+  LearnerConfig lc = BanditConfig(-1.0);
+  lc.batch_unit = "env_steps";  // one-step episodes: one env step per transition
+  lc.batch_size = 300;
+  lc.schedule_env_steps = 1000;
+  Learner l(bandit.task, lc);
+  for (int k = 0; k < 2; ++k) {  // 1000 and 700 left: a whole batch each
+    EXPECT_EQ(l.CurrentBatchSize(), 300);
+    CostBandit::Collect(l, 300);
+    ASSERT_TRUE(l.ReadyToUpdate());
+    l.Update();
+  }
+  // 400 left: a batch of 300 would leave 100 < 150, so the update waits for all 400
+  EXPECT_EQ(l.CurrentBatchSize(), 400);
+  CostBandit::Collect(l, 399);
+  EXPECT_FALSE(l.ReadyToUpdate());
+  CostBandit::Collect(l, 1);
+  ASSERT_TRUE(l.ReadyToUpdate());
+  EXPECT_EQ(l.Update().batch_env_steps, 400);
+  EXPECT_EQ(l.counters().env_steps, 1000);
+  EXPECT_EQ(l.CurrentBatchSize(), 300) << "past the budget the batch is batch_size again";
+  // batches counted in transitions keep batch_size to the end
+  lc.batch_unit = "transitions";
+  Learner by_transitions(bandit.task, lc);
+  CostBandit::Collect(by_transitions, 700);
+  by_transitions.Update();
+  EXPECT_EQ(by_transitions.CurrentBatchSize(), 300);
 }
 
 TEST(LearnerConfigTest, BatchSizeEndParsesRoundTripsAndNamesWhatIsAllowed) {

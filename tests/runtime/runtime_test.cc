@@ -430,6 +430,16 @@ TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfEachVersion) {
   ASSERT_GE(batches.size(), 2u);
   EXPECT_LT(std::stol(batches.front()), 600);
   EXPECT_GT(std::stol(batches.back()), 1000);
+  // the last batch took the rest of the budget: every env step taken in was trained on, the
+  // budget was reached, and nothing was left pending at the stop
+  int64_t trained = 0;
+  for (const std::string& b : batches) trained += std::stoll(b);
+  EXPECT_EQ(trained, std::stoll(MetricsColumn(run, "env_steps").back()));
+  EXPECT_GE(trained, 12000);
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  EXPECT_EQ(acc.at("total").at("pending_unused").get<int64_t>(), 0) << acc.dump(1);
+  ExpectNothingLost(acc);
   fs::remove_all(run);
 }
 
