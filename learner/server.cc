@@ -416,6 +416,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
     make_weights();
     publish_weights();
+    const bool eval_logged = eval_fresh;
     if (eval_fresh) {
       last_eval_return = Mean(eval_returns);
       last_eval_team = Mean(eval_team);
@@ -463,8 +464,11 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     scalar("train/collisions", Mean(ep_collisions));
     scalar("train/macro_actions_per_episode", Mean(ep_macros));
     scalar("train/episode_length", Mean(ep_lengths));
-    scalar("eval/return", last_eval_return);
-    scalar("eval/team_return", last_eval_team);
+    // an evaluation result once per arrival, at the env steps its weights were trained on
+    if (eval_logged && last_eval_env_steps >= 0) {
+      if (!std::isnan(last_eval_return)) events.AddScalar("eval/return", last_eval_return, last_eval_env_steps);
+      if (!std::isnan(last_eval_team)) events.AddScalar("eval/team_return", last_eval_team, last_eval_env_steps);
+    }
     scalar("loss/policy", st.policy_loss);
     scalar("loss/value", st.value_loss);
     scalar("loss/entropy", st.entropy);

@@ -26,6 +26,7 @@
 #include "common/transport.h"
 #include "proto/macmappo.pb.h"
 #include "tests/cli/cli_test_util.h"
+#include "tests/common/event_reader.h"
 #include "tests/common/net_test_util.h"
 
 namespace macmappo {
@@ -215,13 +216,29 @@ void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
     ckpt = ckpt || fs::exists(e.path() / "manifest.json");
   }
   EXPECT_TRUE(ckpt);
-  // TensorBoard events beside the metrics
+  // TensorBoard events beside the metrics; the evaluation scalars sit at the env steps their
+  // weights were trained on, one per result metrics.csv reports
   bool events = false;
+  std::vector<std::string> eval_event_steps;
   for (const auto& e : fs::directory_iterator(run)) {
-    events = events || (e.path().filename().string().rfind("events.out.tfevents.", 0) == 0 &&
-                        fs::file_size(e.path()) > 500);
+    if (e.path().filename().string().rfind("events.out.tfevents.", 0) != 0) continue;
+    events = events || fs::file_size(e.path()) > 500;
+    for (const auto& ev : testing_events::ReadEventFile(e.path().string())) {
+      if (ev.tag == "eval/return") eval_event_steps.push_back(std::to_string(ev.step));
+    }
   }
   EXPECT_TRUE(events);
+  std::vector<std::string> reported;  // eval_env_steps each time the reported result changes
+  for (size_t i = 0; i < eval_steps.size(); ++i) {
+    if (!evals[i].empty() && (i == 0 || evals[i] != evals[i - 1] || eval_steps[i] != eval_steps[i - 1])) {
+      reported.push_back(eval_steps[i]);
+    }
+  }
+  EXPECT_FALSE(eval_event_steps.empty());
+  for (const std::string& s : eval_event_steps) {
+    EXPECT_NE(std::find(reported.begin(), reported.end(), s), reported.end()) << "eval/return at step " << s;
+  }
+  EXPECT_LE(eval_event_steps.size(), evals.size() - static_cast<size_t>(std::count(evals.begin(), evals.end(), "")));
   // accounting reconciles exactly
   std::ifstream a(run / "accounting.json");
   const json acc = json::parse(a);
