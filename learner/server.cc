@@ -416,14 +416,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
     make_weights();
     publish_weights();
-    const bool eval_logged = eval_fresh;
     if (eval_fresh) {
       last_eval_return = Mean(eval_returns);
       last_eval_team = Mean(eval_team);
       const auto at = eval_round_env_steps.find(eval_acc_round);
       last_eval_env_steps = at != eval_round_env_steps.end() ? at->second : -1;
       eval_round_env_steps.erase(eval_round_env_steps.begin(), eval_round_env_steps.lower_bound(eval_acc_round));
-      eval_fresh = false;
     }
     const double t = now_s();
     rates.Add(t, learner.counters().env_steps);
@@ -455,8 +453,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     metrics.flush();
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;
-    const auto scalar = [&](const char* tag, double v) {
-      if (!std::isnan(v)) events.AddScalar(tag, v, x);
+    const auto scalar = [&](const char* tag, double v, int64_t at_step = -1) {
+      if (!std::isnan(v)) events.AddScalar(tag, v, at_step >= 0 ? at_step : x);
     };
     scalar("train/return", Mean(ep_returns));
     scalar("train/team_return", Mean(ep_team));
@@ -465,10 +463,11 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     scalar("train/macro_actions_per_episode", Mean(ep_macros));
     scalar("train/episode_length", Mean(ep_lengths));
     // an evaluation result once per arrival, at the env steps its weights were trained on
-    if (eval_logged && last_eval_env_steps >= 0) {
-      if (!std::isnan(last_eval_return)) events.AddScalar("eval/return", last_eval_return, last_eval_env_steps);
-      if (!std::isnan(last_eval_team)) events.AddScalar("eval/team_return", last_eval_team, last_eval_env_steps);
+    if (eval_fresh && last_eval_env_steps >= 0) {
+      scalar("eval/return", last_eval_return, last_eval_env_steps);
+      scalar("eval/team_return", last_eval_team, last_eval_env_steps);
     }
+    eval_fresh = false;
     scalar("loss/policy", st.policy_loss);
     scalar("loss/value", st.value_loss);
     scalar("loss/entropy", st.entropy);

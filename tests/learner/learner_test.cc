@@ -415,6 +415,14 @@ void ExpectRejected(common::KeyValues kv, const std::vector<std::string>& parts)
   }
 }
 
+// The batch a fresh learner with `lc` waits for after one update on `episodes` bandit episodes.
+int64_t BatchAfterOneUpdate(const CostBandit& bandit, const LearnerConfig& lc, int episodes) {
+  Learner l(bandit.task, lc);
+  CostBandit::Collect(l, episodes);
+  l.Update();
+  return l.CurrentBatchSize();
+}
+
 TEST(LearnerTest, AGrowingBatchWaitsForTheRampAtTheEnvStepsTrainedSoFar) {
   CostBandit bandit;
   LearnerConfig lc = BanditConfig(-1.0);
@@ -444,16 +452,10 @@ TEST(LearnerTest, AGrowingBatchWaitsForTheRampAtTheEnvStepsTrainedSoFar) {
   EXPECT_EQ(l.CurrentBatchSize(), 768) << "past the budget it stays at batch_size_end";
   // batch_size_end 0, or no budget: constant
   lc.batch_size_end = 0;
-  Learner constant(bandit.task, lc);
-  CostBandit::Collect(constant, 256);
-  constant.Update();
-  EXPECT_EQ(constant.CurrentBatchSize(), 256);
+  EXPECT_EQ(BatchAfterOneUpdate(bandit, lc, 256), 256);
   lc.batch_size_end = 768;
   lc.schedule_env_steps = 0;
-  Learner unbounded(bandit.task, lc);
-  CostBandit::Collect(unbounded, 256);
-  unbounded.Update();
-  EXPECT_EQ(unbounded.CurrentBatchSize(), 256);
+  EXPECT_EQ(BatchAfterOneUpdate(bandit, lc, 256), 256);
 }
 
 TEST(LearnerTest, TheLastBatchTakesTheRestOfTheBudgetOnceLessThanHalfABatchWouldBeLeft) {
@@ -480,10 +482,7 @@ TEST(LearnerTest, TheLastBatchTakesTheRestOfTheBudgetOnceLessThanHalfABatchWould
   EXPECT_EQ(l.CurrentBatchSize(), 300) << "past the budget the batch is batch_size again";
   // batches counted in transitions keep batch_size to the end
   lc.batch_unit = "transitions";
-  Learner by_transitions(bandit.task, lc);
-  CostBandit::Collect(by_transitions, 700);
-  by_transitions.Update();
-  EXPECT_EQ(by_transitions.CurrentBatchSize(), 300);
+  EXPECT_EQ(BatchAfterOneUpdate(bandit, lc, 700), 300);
 }
 
 TEST(LearnerConfigTest, BatchSizeEndParsesRoundTripsAndNamesWhatIsAllowed) {
