@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -119,21 +120,36 @@ int RunPlot(const PlotFlags& f) {
     if (it == groups.end()) groups.push_back({key, {std::move(c)}});
     else it->second.push_back(std::move(c));
   }
-  // labels: the settings that differ between groups (or scenario and mode)
-  // (scenario, mode and cost_limit first; long labels cut, so the key stays on the canvas)
+  // labels: the settings that differ between groups (or scenario and mode): scenario, mode and
+  // cost_limit first, then what tells the group from its nearest neighbour (the group it differs
+  // from in the fewest settings), then the rest; long labels are cut, so the key stays on the
+  // canvas and the cut drops the least telling settings
+  const auto differs_from = [](const common::KeyValues& a, const common::KeyValues& b, const std::string& k) {
+    const auto i = a.find(k), j = b.find(k);
+    return i != a.end() && j != b.end() && i->second != j->second;
+  };
+  const auto skipped = [](const std::string& k) { return k == "env_steps" || k == "updates"; };
   std::vector<std::string> labels;
-  for (const auto& g : groups) {
-    std::string first, rest;
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    const auto& g = groups[gi];
+    size_t nearest = gi, fewest = SIZE_MAX;
+    for (size_t hi = 0; hi < groups.size(); ++hi) {
+      if (hi == gi) continue;
+      size_t n = 0;
+      for (const auto& kv : g.first) n += !skipped(kv.first) && differs_from(g.first, groups[hi].first, kv.first);
+      if (n < fewest) fewest = n, nearest = hi;
+    }
+    std::string first, telling, rest;
     for (const auto& [k, v] : g.first) {
       bool differs = false;
-      for (const auto& h : groups) {
-        const auto it = h.first.find(k);
-        differs = differs || (it != h.first.end() && it->second != v);
-      }
-      if (!differs || k == "env_steps" || k == "updates") continue;
-      std::string& part = (k == "scenario" || k == "mode" || k == "cost_limit") ? first : rest;
+      for (const auto& h : groups) differs = differs || differs_from(g.first, h.first, k);
+      if (!differs || skipped(k)) continue;
+      std::string& part = (k == "scenario" || k == "mode" || k == "cost_limit") ? first
+                          : nearest != gi && differs_from(g.first, groups[nearest].first, k) ? telling
+                                                                                              : rest;
       part += (part.empty() ? "" : " ") + k + "=" + ShortNumber(v);
     }
+    if (!telling.empty()) rest = telling + (rest.empty() ? "" : " ") + rest;
     std::string label = first + (first.empty() || rest.empty() ? "" : " ") + rest;
     constexpr size_t kMaxLabel = 90;
     if (label.size() > kMaxLabel) label = label.substr(0, kMaxLabel) + " ...";

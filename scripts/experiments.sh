@@ -48,32 +48,40 @@ EXPERIMENTS=(
   # PPO-Lagrangian on simple_spread macro: the target limit, and with a stronger avoidance push
   "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
   "spread_macro_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_gain=4 cost_limit=0.5"
+  # simple_reference macro with macro-actions of at most 10 steps and the PD gain 1 (sessions 3-8)
+  "reference_macro_m10kd1|configs/simple_reference_macro.conf|2000000|max_macro_steps=10 pd_kd=1"
+  # simple_spread macro with the PD controller's default derivative gain 1 (sessions 7-8, before
+  # the shipped pd_kd=0.25)
+  "spread_macro_kd1|configs/simple_spread_macro.conf|2000000|pd_kd=1"
+  "spread_macro_kd1_eval1000|configs/simple_spread_macro.conf|2000000|pd_kd=1 eval_every_episodes=1000 eval_episodes=100"
+  "spread_macro_kd1_cost0.5|configs/simple_spread_macro.conf|2000000|pd_kd=1 cost_limit=0.5"
+  "spread_macro_kd1_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|pd_kd=1 avoid_gain=4 cost_limit=0.5"
   # simple_spread, the shipped configs with a finer evaluation grid for the steps to 0.7 (100
   # deterministic episodes every 1,000 training episodes, ~25k env steps)
   "spread_macro_eval1000|configs/simple_spread_macro.conf|2000000|eval_every_episodes=1000 eval_episodes=100"
   "spread_primitive_eval1000|configs/simple_spread_primitive.conf|2000000|eval_every_episodes=1000 eval_episodes=100"
   # simple_spread with the constant batches of session 6 (macro 9600 env steps per update,
   # primitive the reference's 3200), before the growing macro batch and the primitive 1600
-  "spread_macro_b9600|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0"
+  "spread_macro_b9600|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 pd_kd=1"
   "spread_primitive_b3200|configs/simple_spread_primitive.conf|2000000|batch_size=3200"
-  "spread_macro_b9600_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 cost_limit=0.5"
-  "spread_macro_b9600_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 avoid_gain=4 cost_limit=0.5"
+  "spread_macro_b9600_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 cost_limit=0.5 pd_kd=1"
+  "spread_macro_b9600_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 avoid_gain=4 cost_limit=0.5 pd_kd=1"
   # the configs of sessions 2-5, with the reference MAPPO's discount 0.99
-  "reference_macro_g0.99|configs/simple_reference_macro.conf|2000000|gamma=0.99"
+  "reference_macro_g0.99|configs/simple_reference_macro.conf|2000000|gamma=0.99 max_macro_steps=10 pd_kd=1"
   "reference_primitive_g0.99|configs/simple_reference_primitive.conf|2000000|gamma=0.99"
   "speaker_listener_macro_g0.99|configs/simple_speaker_listener_macro.conf|2000000|gamma=0.99"
   # simple_spread with gamma 0.99 (and 3200 env steps per update): both modes, the
   # Lagrangian, and the plain PD controller (no collision avoidance) over cost limits (the
   # trade-off curve)
-  "spread_macro_g0.99|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0"
+  "spread_macro_g0.99|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 pd_kd=1"
   "spread_primitive_g0.99|configs/simple_spread_primitive.conf|10000000|gamma=0.99 batch_size=3200"
-  "spread_macro_g0.99_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 cost_limit=0.5"
-  "spread_macro_g0.99_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_gain=4 cost_limit=0.5"
-  "spread_macro_plain_g0.99|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0"
-  "spread_macro_plain_g0.99_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=0.5"
-  "spread_macro_plain_g0.99_cost0.25|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=0.25"
-  "spread_macro_plain_g0.99_cost1|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=1"
-  "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=2"
+  "spread_macro_g0.99_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 cost_limit=0.5 pd_kd=1"
+  "spread_macro_g0.99_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_gain=4 cost_limit=0.5 pd_kd=1"
+  "spread_macro_plain_g0.99|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 pd_kd=1"
+  "spread_macro_plain_g0.99_cost0.5|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=0.5 pd_kd=1"
+  "spread_macro_plain_g0.99_cost0.25|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=0.25 pd_kd=1"
+  "spread_macro_plain_g0.99_cost1|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=1 pd_kd=1"
+  "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=2 pd_kd=1"
 )
 
 if [ "$report_only" -eq 0 ]; then
@@ -99,14 +107,15 @@ fi
 # plots first (the report lists them): task | experiments | metrics
 PLOTS=(
   "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
-  "reference|reference_macro reference_primitive reference_macro_g0.99 reference_primitive_g0.99|eval_team_return team_return macro_actions_per_episode"
+  "reference|reference_macro reference_primitive reference_macro_m10kd1 reference_macro_g0.99 reference_primitive_g0.99|eval_team_return team_return macro_actions_per_episode"
   "simple|simple_macro simple_primitive|eval_return train_return"
   "spread_cost|spread_macro spread_macro_cost0.5 spread_macro_gain4_cost0.5|eval_team_return collisions"
   "spread_lagrange|spread_macro_cost0.5 spread_macro_gain4_cost0.5|lagrange_multiplier episode_cost"
   "spread_avoid|spread_macro_g0.99 spread_macro_plain_g0.99 spread_macro_g0.99_cost0.5 spread_macro_plain_g0.99_cost0.5|eval_team_return collisions"
   "spread_gamma|spread_macro spread_primitive spread_macro_g0.99 spread_primitive_g0.99|eval_team_return team_return"
   "spread_batch|spread_macro spread_primitive spread_macro_b9600 spread_primitive_b3200|eval_team_return team_return"
-  "spread_fine_eval|spread_macro_eval1000 spread_primitive_eval1000|eval_team_return"
+  "spread_fine_eval|spread_macro_eval1000 spread_macro_kd1_eval1000 spread_primitive_eval1000|eval_team_return"
+  "spread_kd|spread_macro spread_macro_kd1 spread_primitive|eval_team_return team_return collisions"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

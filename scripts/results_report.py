@@ -123,9 +123,11 @@ def main():
                       for t in seeds[0]["eval"].get("team_returns", {})},
             "score": None, "reach07": None, "reach07_train": None, "cost_limit": kv.get("cost_limit", "none"),
             "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
-            # the controller's avoidance (runs from before it existed: off)
-            "avoid": "off" if float(kv.get("avoid_radius", "0")) == 0 else
-                     "radius %g gain %g" % (float(kv["avoid_radius"]), float(kv.get("avoid_gain", "2"))),
+            # the controller's avoidance (runs from before it existed: off), and its derivative
+            # gain where it is not the default 1
+            "avoid": ("off" if float(kv.get("avoid_radius", "0")) == 0 else
+                      "radius %g gain %g" % (float(kv["avoid_radius"]), float(kv.get("avoid_gain", "2"))))
+                     + ("" if float(kv.get("pd_kd", "1")) == 1 else ", pd_kd %g" % float(kv["pd_kd"])),
             "gamma": "%g" % float(kv.get("gamma", "0.99")),
             # env steps per update: constant, or growing (batch_size_end; runs from before it: constant)
             "batch": kv.get("batch_size", "3200") if int(kv.get("batch_size_end", "0")) == 0 else
@@ -189,7 +191,8 @@ def main():
                   "deterministic evaluation episodes per seed; gamma = the discount per primitive step; batch = env steps "
                   "per update (a->b: growing, batch_size_end); lambda = the "
                   "Lagrange multiplier at the last update; "
-                  "avoidance: the PD controller steers clear of the other agents (avoid_radius, avoid_gain; docs/macro.md).",
+                  "avoidance: the PD controller steers clear of the other agents (avoid_radius, avoid_gain; docs/macro.md), "
+                  "with its derivative gain pd_kd where it is not the default 1.",
                   "", "| experiment | gamma | batch | avoidance | cost_limit | seeds | collisions / ep | normalized score | final lambda |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for r in trade:

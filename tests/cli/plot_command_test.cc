@@ -52,5 +52,32 @@ TEST(PlotCommandTest, DrawsOneBandPerConfigIntoAPng) {
   fs::remove_all(dir);
 }
 
+TEST(PlotCommandTest, ALongLabelLeadsWithWhatTellsTheCurveFromItsNearestNeighbour) {
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) GTEST_SKIP() << "gnuplot not installed";
+  const fs::path dir = fs::temp_directory_path() / ("plot_near_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  // six long settings tell macro from primitive; only z_gain (last by name) tells the two macro
+  // curves apart, and the full labels are longer than the 90 characters a label keeps
+  std::string macro, primitive;
+  for (int k = 1; k <= 6; ++k) {
+    macro += "a_long_setting_name_" + std::to_string(k) + "=1\n";
+    primitive += "a_long_setting_name_" + std::to_string(k) + "=2\n";
+  }
+  FakeRun(dir / "x", "macro", 1, 2.0, macro + "z_gain=1\n");
+  FakeRun(dir / "y", "macro", 1, 2.0, macro + "z_gain=0.25\n");
+  FakeRun(dir / "p", "primitive", 1, 0.5, primitive + "z_gain=1\n");
+  const fs::path out = dir / "curves.png";
+  const auto r = testing::RunCli("plot " + (dir / "x").string() + " " + (dir / "y").string() + " " +
+                                 (dir / "p").string() + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("  mode=macro z_gain=1 a_long_setting_name_1=1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("  mode=macro z_gain=0.25 a_long_setting_name_1=1"), std::string::npos) << r.output;
+  // the primitive curve's nearest neighbour is x (six settings apart, y seven): z_gain=1 is shared
+  // with it, so the label starts with the six settings and loses z_gain to the cut
+  EXPECT_NE(r.output.find("  mode=primitive a_long_setting_name_1=2"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(" ... (1 run)"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace macmappo
