@@ -1,10 +1,7 @@
 #include "run_commands.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -46,28 +43,6 @@ void InstallSignalHandlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-}
-
-// True when TCP `port` on 127.0.0.1 can be bound right now.
-bool PortFree(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) return false;
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
-  ::close(fd);
-  return ok;
-}
-
-// A loopback address whose three consecutive ports are free.
-std::string FreeLoopbackAddress() {
-  for (int tries = 0; tries < 200; ++tries) {
-    const int port = 20000 + static_cast<int>((static_cast<unsigned>(::getpid()) * 7919u + tries * 104729u) % 40000u);
-    if (PortFree(port) && PortFree(port + 1) && PortFree(port + 2)) return "tcp://127.0.0.1:" + std::to_string(port);
-  }
-  throw std::runtime_error("no free loopback ports for the learner");
 }
 
 void SaveResolvedConfig(const RunConfig& rc, const std::string& run_dir) {
@@ -227,7 +202,7 @@ int RunTrain(const TrainFlags& f) {
   }
   rc.server.run_dir = f.run_dir.empty() ? DefaultRunDir(rc) : f.run_dir;
   rc.server.resume = f.resume;
-  rc.server.bind = f.bind.empty() ? FreeLoopbackAddress() : f.bind;
+  rc.server.bind = f.bind.empty() ? "tcp://127.0.0.1:0" : f.bind;
   rc.server.expected_workers = f.workers;
   rc.SetPacing(f.workers);
   SaveResolvedConfig(rc, rc.server.run_dir);
@@ -248,8 +223,12 @@ int RunTrain(const TrainFlags& f) {
                    (keys / "learner.pub").string()};
   }
   InstallSignalHandlers();
-  std::string connect = rc.server.bind;
-  if (connect.rfind("tcp://0.0.0.0:", 0) == 0) connect = "tcp://127.0.0.1:" + connect.substr(14);
+  // the workers connect where the learner bound (its port chosen by the kernel by default)
+  std::string connect;
+  rc.server.on_bound = [&](const std::string& bound) {
+    connect = bound;
+    if (connect.rfind("tcp://0.0.0.0:", 0) == 0) connect = "tcp://127.0.0.1:" + connect.substr(14);
+  };
   std::unique_ptr<LocalWorkers> workers;
   bool training = true;
   const auto tick = [&] {
@@ -338,7 +317,9 @@ int RunPipelineBench(const PipelineFlags& f) {
       const fs::path dir = fs::temp_directory_path() / ("macmappo_pipeline_" + std::to_string(::getpid()));
       fs::remove_all(dir);
       c.server.run_dir = dir.string();
-      c.server.bind = FreeLoopbackAddress();
+      c.server.bind = "tcp://127.0.0.1:0";
+      std::string bound;
+      c.server.on_bound = [&](const std::string& b) { bound = b; };
       c.server.learning = learning;
       c.server.env_steps_budget = 0;
       c.server.updates_budget = 0;
@@ -349,7 +330,7 @@ int RunPipelineBench(const PipelineFlags& f) {
       c.SetPacing(learning ? f.workers : 0);
       std::unique_ptr<LocalWorkers> workers;
       const auto tick = [&] {
-        if (!workers) workers = std::make_unique<LocalWorkers>(c.server.bind, f.workers);
+        if (!workers) workers = std::make_unique<LocalWorkers>(bound, f.workers);
         workers->Reap(false);
       };
       learner::ServerResult res;
@@ -560,7 +541,7 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1024));
   train->add_option("--run-dir", tf->run_dir, "Run directory (default: runs/<scenario>_<mode>_<time>)");
-  train->add_option("--bind", tf->bind, "Learner address (default: a free tcp://127.0.0.1 port)");
+  train->add_option("--bind", tf->bind, "Learner address (default: tcp://127.0.0.1:0, a free loopback port; port 0 anywhere lets the kernel choose)");
   train->add_flag("--resume", tf->resume, "Continue the run in --run-dir from its newest checkpoint");
   train->add_flag("--dry-run", tf->dry_run, "Validate the configuration, print it resolved, and exit");
   AddSecurityOptions(train, tf->security);

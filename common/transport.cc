@@ -41,7 +41,7 @@ Endpoints DeriveEndpoints(const std::string& address) {
     const size_t colon = address.rfind(':');
     if (colon == std::string::npos || colon < 6) bad("no port");
     const std::string host = address.substr(0, colon);
-    const int64_t port = ParseInt("port of " + address, address.substr(colon + 1), 1, 65533);
+    const int64_t port = ParseInt("port of " + address, address.substr(colon + 1), 0, 65533);
     return Endpoints{address, host + ":" + std::to_string(port + 1), host + ":" + std::to_string(port + 2)};
   }
   if (address.rfind("ipc://", 0) == 0 || address.rfind("inproc://", 0) == 0) {
@@ -236,6 +236,7 @@ struct LearnerTransport::Impl {
   zmq::socket_t rep{ctx, zmq::socket_type::rep};
   std::vector<std::unique_ptr<Monitor>> monitors;
   Stats stats;
+  std::string bound;  // the address bound (port 0 resolved)
 
   ~Impl() {
     if (!zap_domain.empty()) ZapHandler::Get().Unregister(zap_domain);
@@ -256,10 +257,46 @@ LearnerTransport::LearnerTransport(const std::string& bind_address, const Transp
     if (c.curve.enabled()) SetCurveServer(*s, c.curve, impl_->zap_domain);
     impl_->monitors.push_back(std::make_unique<Monitor>(impl_->ctx, *s));
   }
-  Bind(impl_->pull, ep.rollouts);
-  Bind(impl_->pub, ep.weights);
-  Bind(impl_->rep, ep.requests);
+  impl_->bound = BindAll(bind_address, ep);
 }
+
+std::string LearnerTransport::BindAll(const std::string& bind_address, const Endpoints& ep) {
+  // a fixed address: bind the three sockets where it says
+  const size_t colon = bind_address.rfind(':');
+  const bool any_port = bind_address.rfind("tcp://", 0) == 0 && bind_address.substr(colon + 1) == "0";
+  if (!any_port) {
+    Bind(impl_->pull, ep.rollouts);
+    Bind(impl_->pub, ep.weights);
+    Bind(impl_->rep, ep.requests);
+    return bind_address;
+  }
+  // port 0: the kernel picks P for the rollouts socket (ZeroMQ's wildcard port), then P+1 and
+  // P+2 are bound at once; when either is taken, P is given back and another one is asked for
+  const std::string host = bind_address.substr(0, colon);
+  constexpr int kTries = 64;
+  for (int attempt = 0; attempt < kTries; ++attempt) {
+    Bind(impl_->pull, host + ":*");
+    const std::string rollouts = impl_->pull.get(zmq::sockopt::last_endpoint);
+    const int64_t port = std::stoll(rollouts.substr(rollouts.rfind(':') + 1));
+    if (port <= 65533) {
+      try {
+        impl_->pub.bind(host + ":" + std::to_string(port + 1));
+        try {
+          impl_->rep.bind(host + ":" + std::to_string(port + 2));
+          return host + ":" + std::to_string(port);
+        } catch (const zmq::error_t&) {
+          impl_->pub.unbind(host + ":" + std::to_string(port + 1));
+        }
+      } catch (const zmq::error_t&) {
+      }
+    }
+    impl_->pull.unbind(rollouts);
+  }
+  throw std::runtime_error("cannot bind " + bind_address + ": no free port P with P+1 and P+2 free in " +
+                           std::to_string(kTries) + " tries");
+}
+
+const std::string& LearnerTransport::bound_address() const { return impl_->bound; }
 
 LearnerTransport::~LearnerTransport() = default;
 
@@ -352,6 +389,10 @@ WorkerTransport::WorkerTransport(const std::string& connect_address, const Trans
   c.Validate();
   impl_->config = c;
   impl_->ep = DeriveEndpoints(connect_address);
+  if (connect_address.rfind("tcp://", 0) == 0 && connect_address.substr(connect_address.rfind(':') + 1) == "0") {
+    throw std::invalid_argument("address '" + connect_address +
+                                "': port 0 only binds (any free port); connect to the port the learner logged");
+  }
   if (c.curve.enabled() && c.curve.server_key.empty()) {
     throw std::invalid_argument("CURVE is on but the learner's public key is missing");
   }

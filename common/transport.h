@@ -47,7 +47,8 @@ struct Endpoints {
   std::string requests;
 };
 
-// Derives the endpoints from `address` (tcp://HOST:PORT with PORT <= 65533, ipc://PATH or
+// Derives the endpoints from `address` (tcp://HOST:PORT with PORT <= 65533, port 0 meaning
+// "any free" for a learner's bind; ipc://PATH or
 // inproc://NAME). Throws std::invalid_argument naming the address and what is allowed.
 Endpoints DeriveEndpoints(const std::string& address);
 
@@ -60,8 +61,13 @@ bool IsLocalAddress(const std::string& address);
 class LearnerTransport {
  public:
   // Binds all three sockets; throws std::runtime_error naming the endpoint when a bind fails.
+  // A tcp:// address with port 0 lets the kernel choose: P with P+1 and P+2 free, held from
+  // the moment they are found (bound_address() tells which).
   LearnerTransport(const std::string& bind_address, const TransportConfig& config);
   ~LearnerTransport();
+
+  // The address bound: `bind_address`, with port 0 replaced by the port chosen.
+  const std::string& bound_address() const;
 
   enum class Kind { kNone, kWorker, kRequest };
   struct Incoming {
@@ -88,6 +94,7 @@ class LearnerTransport {
   Stats stats();
 
  private:
+  std::string BindAll(const std::string& bind_address, const Endpoints& ep);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

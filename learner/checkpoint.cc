@@ -144,6 +144,8 @@ void Learner::SaveTo(const std::string& dir) {
   if (config_.ppo.constrained()) {
     for (const ValueNorm& vn : cost_value_norms_) s["cost_value_norms"].push_back(norm_json(vn));
     s["lagrange_multiplier"] = lagrange_;
+    s["lagrange_integral"] = lagrange_integral_;
+    s["lagrange_prev_cost"] = lagrange_prev_cost_;
   }
   s["learner_config"] = LearnerConfigToKeyValues(config_);
   s["run_config"] = RunConfigs()[this];
@@ -221,6 +223,9 @@ void Learner::LoadFrom(const std::string& dir) {
   if (config_.ppo.constrained()) {
     read_norms(s.at("cost_value_norms"), cost_value_norms_);
     lagrange_ = s.at("lagrange_multiplier");
+    // checkpoints from before the PID terms: the multiplier was the integral term alone
+    lagrange_integral_ = s.value("lagrange_integral", lagrange_);
+    lagrange_prev_cost_ = s.value("lagrange_prev_cost", -1.0);
   }
   RunConfigs()[this] = s.at("run_config").get<common::KeyValues>();
   pending_.clear();

@@ -39,6 +39,8 @@ void PpoConfig::Validate() const {
   if (!(valuenorm_beta > 0 && valuenorm_beta < 1)) bad("valuenorm_beta must be in (0, 1)");
   if (!(lagrange_lr > 0)) bad("lagrange_lr must be > 0");
   if (!(lagrange_init >= 0)) bad("lagrange_init must be >= 0");
+  if (!(lagrange_kp >= 0)) bad("lagrange_kp must be >= 0");
+  if (!(lagrange_kd >= 0)) bad("lagrange_kd must be >= 0");
 }
 
 void LearnerConfig::Validate() const {
@@ -67,7 +69,7 @@ const std::vector<std::string>& LearnerKeys() {
       "lr", "critic_lr", "adam_eps", "ppo_epochs", "num_minibatches", "target_kl", "clip", "entropy_coef",
       "lr_schedule", "entropy_schedule", "value_loss_coef", "use_huber", "huber_delta", "clip_value_loss", "max_grad_norm",
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
-      "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "hidden", "layers", "activation",
+      "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "lagrange_kp", "lagrange_kd", "hidden", "layers", "activation",
       "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_size_end", "batch_unit", "max_policy_lag", "seed",
       "keep_checkpoints", "checkpoint_every", "torch_threads", "update_threads"};
   return kKeys;
@@ -118,6 +120,8 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     }
     else if (k == "lagrange_lr") p.lagrange_lr = ParseDouble(k, v, 1e-12, 1e6);
     else if (k == "lagrange_init") p.lagrange_init = ParseDouble(k, v, 0.0, 1e9);
+    else if (k == "lagrange_kp") p.lagrange_kp = ParseDouble(k, v, 0.0, 1e9);
+    else if (k == "lagrange_kd") p.lagrange_kd = ParseDouble(k, v, 0.0, 1e9);
     else if (k == "batch_size") c.batch_size = static_cast<int>(ParseInt(k, v, 1, 100000000));
     else if (k == "batch_size_end") c.batch_size_end = static_cast<int>(ParseInt(k, v, 0, 100000000));
     else if (k == "batch_unit") c.batch_unit = ParseChoice(k, v, {"env_steps", "transitions"});
@@ -152,6 +156,7 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"critic_per_agent", b(p.critic_per_agent)},
       {"cost_limit", p.constrained() ? Num(p.cost_limit) : std::string("none")},
       {"lagrange_lr", Num(p.lagrange_lr)}, {"lagrange_init", Num(p.lagrange_init)},
+      {"lagrange_kp", Num(p.lagrange_kp)}, {"lagrange_kd", Num(p.lagrange_kd)},
       {"hidden", std::to_string(c.policy.mlp.hidden)},
       {"layers", std::to_string(c.policy.mlp.layers)}, {"activation", c.policy.mlp.activation},
       {"feature_norm", b(c.policy.mlp.feature_norm)}, {"actor_agent_id", b(c.policy.actor_agent_id)},

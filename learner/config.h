@@ -41,12 +41,18 @@ struct PpoConfig {
   // The limit is on the measured episode cost: half the sum of the agents' undiscounted costs,
   // i.e. the episode's collisions (each contact costs both agents 1). Cost critics (as many as
   // value critics, each with its own ValueNorm) give cost advantages by the same gamma^tau GAE;
-  // the policy ascends (A - lambda A_c) / (1 + lambda) with A normalized and A_c centred (then
-  // standardized again with advantage_norm), and
-  // before each update lambda <- max(0, lambda + lagrange_lr (mean episode cost - cost_limit)).
+  // the policy ascends (A - lambda A_c) / (1 + lambda), with A and A_c each standardized over the
+  // role's batch first (advantage_norm) and nothing rescaled after the combination.
+  // The multiplier is a PID controller on the cost error e = J_C - cost_limit (Stooke, Achiam &
+  // Abbeel 2020, "Responsive Safety in RL by PID Lagrangian Methods", Algorithm 2), updated before
+  // each update: I <- max(0, I + lagrange_lr e) (I starts at lagrange_init),
+  // lambda <- max(0, I + lagrange_kp e + lagrange_kd max(0, J_C - J_C of the last update)).
+  // With lagrange_kp = lagrange_kd = 0 (the default) it is projected gradient ascent on lambda.
   double cost_limit = -1.0;       // < 0: off (config value "none")
-  double lagrange_lr = 0.05;      // multiplier step per update per unit of cost excess, > 0
-  double lagrange_init = 0.0;     // multiplier at the start, >= 0
+  double lagrange_lr = 0.05;      // integral gain: multiplier step per update per unit of cost excess, > 0
+  double lagrange_init = 0.0;     // integral term at the start, >= 0
+  double lagrange_kp = 0.0;       // proportional gain, >= 0
+  double lagrange_kd = 0.0;       // derivative gain on the cost's rise since the last update, >= 0
 
   bool constrained() const { return cost_limit >= 0.0; }
 
@@ -80,7 +86,7 @@ struct LearnerConfig {
 // Applies the learner keys of `kv` (lr, critic_lr, adam_eps, ppo_epochs, num_minibatches, target_kl, clip,
 // entropy_coef, lr_schedule, entropy_schedule, value_loss_coef, use_huber, huber_delta, clip_value_loss, max_grad_norm,
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
-// critic_per_agent, cost_limit, lagrange_lr, lagrange_init, hidden, layers, activation,
+// critic_per_agent, cost_limit, lagrange_lr, lagrange_init, lagrange_kp, lagrange_kd, hidden, layers, activation,
 // feature_norm, actor_agent_id, log_std_init, batch_size, batch_size_end,
 // batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads, update_threads) and removes
 // them from `kv`; validates. Throws std::invalid_argument naming the key.

@@ -77,6 +77,7 @@ Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
     }
   }
   lagrange_ = config_.ppo.constrained() ? config_.ppo.lagrange_init : 0.0;
+  lagrange_integral_ = lagrange_;
   for (int r = 0; r < policy_->num_roles(); ++r) {
     impl_->actor_opts.emplace_back(std::make_unique<torch::optim::Adam>(
         policy_->actor(r)->parameters(),
@@ -136,6 +137,8 @@ bool Learner::ReadyToUpdate() const {
 }
 
 common::WeightsBlob Learner::ExportWeights() { return policy_->Export(counters_.version); }
+
+common::Critic& Learner::critic(int c) { return impl_->critics.at(static_cast<size_t>(c)); }
 
 namespace {
 
@@ -303,7 +306,7 @@ void RunChains(const std::vector<int64_t>& chain_steps, const std::vector<double
 
 }  // namespace
 
-UpdateStats Learner::Update() {
+UpdateStats Learner::Update(UpdateRecord* record) {
   if (pending_.empty()) throw std::logic_error("Learner::Update with no pending episodes");
   const PpoConfig& ppo = config_.ppo;
   const bool constrained = ppo.constrained();
@@ -333,6 +336,10 @@ UpdateStats Learner::Update() {
   std::vector<std::vector<const common::MacroTransition*>> trajs;
   double lag_sum = 0.0, cost_sum = 0.0;
   st.policy_lag_min = 1e300;
+  if (record != nullptr) {
+    record->rows.assign(pending_.size(), {});
+    for (size_t e = 0; e < pending_.size(); ++e) record->rows[e].resize(pending_[e].size());
+  }
   for (const auto& ep : pending_) {
     std::vector<std::vector<const common::MacroTransition*>> per_agent(n_agents);
     for (const common::MacroTransition& t : ep) {
@@ -354,13 +361,29 @@ UpdateStats Learner::Update() {
   st.policy_lag_mean = lag_sum / static_cast<double>(st.batch_transitions);
   st.episode_cost = 0.5 * cost_sum / static_cast<double>(st.batch_episodes);
 
-  // the multiplier follows the measured cost (projected gradient ascent on the Lagrangian)
-  if (constrained) lagrange_ = std::max(0.0, lagrange_ + ppo.lagrange_lr * (st.episode_cost - ppo.cost_limit));
+  // the multiplier follows the measured cost: a PID controller on the cost error (config.h);
+  // the integral term alone is projected gradient ascent on the Lagrangian
+  if (constrained) {
+    const double error = st.episode_cost - ppo.cost_limit;
+    lagrange_integral_ = std::max(0.0, lagrange_integral_ + ppo.lagrange_lr * error);
+    const double rise = lagrange_prev_cost_ >= 0.0 ? std::max(0.0, st.episode_cost - lagrange_prev_cost_) : 0.0;
+    lagrange_ = std::max(0.0, lagrange_integral_ + ppo.lagrange_kp * error + ppo.lagrange_kd * rise);
+    lagrange_prev_cost_ = st.episode_cost;
+  }
   st.lagrange_multiplier = lagrange_;
 
   // flat order and per-critic groups
   std::vector<const common::MacroTransition*> flat;
   for (const auto& tr : trajs) flat.insert(flat.end(), tr.begin(), tr.end());
+  // where each flat row came from, for the record: (episode, index in it)
+  std::vector<UpdateRecord::Row*> record_row;
+  if (record != nullptr) {
+    std::map<const common::MacroTransition*, UpdateRecord::Row*> where;
+    for (size_t e = 0; e < pending_.size(); ++e) {
+      for (size_t j = 0; j < pending_[e].size(); ++j) where[&pending_[e][j]] = &record->rows[e][j];
+    }
+    for (const common::MacroTransition* t : flat) record_row.push_back(where.at(t));
+  }
   const auto critic_of = [&](int agent) { return ppo.critic_per_agent ? agent : 0; };
   std::vector<std::vector<int64_t>> critic_rows(n_critics);
   for (size_t i = 0; i < flat.size(); ++i) critic_rows[critic_of(flat[i]->agent)].push_back(static_cast<int64_t>(i));
@@ -387,6 +410,21 @@ UpdateStats Learner::Update() {
     cost_ret.resize(flat.size());
     TrajectoryGae(trajs, cost_values, ppo, [](const common::MacroTransition& t) { return t.cost; }, cost_adv, cost_ret);
   }
+  if (record != nullptr) {
+    for (size_t i = 0; i < flat.size(); ++i) {
+      UpdateRecord::Row& r = *record_row[i];
+      r.value = values.v_raw[i];
+      r.next_value = values.nv_raw[i];
+      r.advantage = adv[i];
+      r.ret = ret[i];
+      if (constrained) {
+        r.cost_value = cost_values.v_raw[i];
+        r.cost_next_value = cost_values.nv_raw[i];
+        r.cost_advantage = cost_adv[i];
+        r.cost_ret = cost_ret[i];
+      }
+    }
+  }
   // explained variance of the pre-update values
   {
     double mr = 0, mv = 0;
@@ -410,11 +448,13 @@ UpdateStats Learner::Update() {
   std::vector<torch::Tensor> a_in(n_roles), a_act(n_roles), a_logp(n_roles), a_adv(n_roles);
   for (int r = 0; r < n_roles; ++r) {
     std::vector<const common::MacroTransition*> ts;
+    std::vector<size_t> flat_rows;
     std::vector<int> agents;
     std::vector<double> rows_adv, rows_cost_adv;
     for (size_t i = 0; i < flat.size(); ++i) {
       if (policy_->role_of(flat[i]->agent) != r) continue;
       ts.push_back(flat[i]);
+      flat_rows.push_back(i);
       agents.push_back(flat[i]->agent);
       rows_adv.push_back(adv[i]);
       if (constrained) rows_cost_adv.push_back(cost_adv[i]);
@@ -427,16 +467,19 @@ UpdateStats Learner::Update() {
     torch::Tensor lp = torch::empty({static_cast<int64_t>(ts.size())});
     for (size_t k = 0; k < ts.size(); ++k) lp.data_ptr<float>()[k] = ts[k]->log_prob;
     a_logp[r] = lp;
-    torch::Tensor at = torch::tensor(rows_adv, torch::kFloat64);
-    if (ppo.advantage_norm && at.numel() > 1) at = (at - at.mean()) / (at.std() + 1e-5);
+    // reward and cost advantages are each standardized over the role's batch, then combined as
+    // (A - lambda A_c) / (1 + lambda) (Ray et al. 2019; config.h); nothing is rescaled after it
+    const auto standardize = [&](torch::Tensor x) {
+      return ppo.advantage_norm && x.numel() > 1 ? (x - x.mean()) / (x.std() + 1e-5) : x;
+    };
+    torch::Tensor at = standardize(torch::tensor(rows_adv, torch::kFloat64));
     if (constrained) {
-      // the cost advantage is centred, not scaled: its size is what lambda weighs
-      torch::Tensor ct = torch::tensor(rows_cost_adv, torch::kFloat64);
-      if (ppo.advantage_norm) ct = ct - ct.mean();
+      const torch::Tensor ct = standardize(torch::tensor(rows_cost_adv, torch::kFloat64));
       at = (at - lagrange_ * ct) / (1.0 + lagrange_);
-      // standardized again, so the entropy bonus keeps its weight against the advantage as
-      // lambda grows (dividing by 1 + lambda alone shrinks the advantage and lets entropy rise)
-      if (ppo.advantage_norm && at.numel() > 1) at = (at - at.mean()) / (at.std() + 1e-5);
+    }
+    if (record != nullptr) {
+      const torch::Tensor c = at.contiguous();
+      for (size_t k = 0; k < flat_rows.size(); ++k) record_row[flat_rows[k]]->policy_advantage = c.data_ptr<double>()[k];
     }
     a_adv[r] = at.to(torch::kFloat32);
   }

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "common/nets/networks.h"
 #include "common/nets/policy_bank.h"
 #include "common/task_spec.h"
 #include "common/transition.h"
@@ -37,6 +38,21 @@ struct UpdateStats {
   int64_t batch_episodes = 0;
   double policy_lag_min = 0, policy_lag_mean = 0, policy_lag_max = 0;
   double assembly_s = 0, forward_s = 0, backward_s = 0, optimizer_s = 0;  // time shares [s]
+};
+
+// What one update computed for each transition of its batch (for tests and diagnostics), filled
+// by Update(record). Index [e][j]: the j-th transition of the e-th pending episode, in the order
+// AddEpisode received them.
+struct UpdateRecord {
+  struct Row {
+    double value = 0, next_value = 0;  // V(s), V(s') before the update, de-normalized (raw units)
+    double advantage = 0, ret = 0;     // per-agent gamma^tau GAE of the reward, and its return
+                                       // (the critic's target before ValueNorm)
+    double cost_value = 0, cost_next_value = 0, cost_advantage = 0, cost_ret = 0;  // cost_limit set
+    double policy_advantage = 0;       // what the policy loss weighs: normalized, and with
+                                       // cost_limit (A - lambda A_c) / (1 + lambda)
+  };
+  std::vector<std::vector<Row>> rows;
 };
 
 // Counters kept across checkpoints.
@@ -72,14 +88,23 @@ class Learner {
   int64_t CurrentBatchSize() const;
   // True once the pending episodes reach CurrentBatchSize().
   bool ReadyToUpdate() const;
-  // Runs PPO on the pending episodes and bumps the version. Requires pending data.
-  UpdateStats Update();
+  // Runs PPO on the pending episodes and bumps the version. Requires pending data. With `record`,
+  // also reports what it computed for every transition (UpdateRecord).
+  UpdateStats Update(UpdateRecord* record = nullptr);
   // Pending (not yet used) transitions and env steps.
   int64_t pending_transitions() const { return pending_transitions_; }
   int64_t pending_env_steps() const { return pending_env_steps_; }
 
   // The PPO-Lagrangian multiplier (lagrange_init until the first update; 0 when unconstrained).
   double lagrange_multiplier() const { return lagrange_; }
+  // Its integral term alone (equal to the multiplier when lagrange_kp = lagrange_kd = 0).
+  double lagrange_integral() const { return lagrange_integral_; }
+
+  // Critic c (value critics; one per agent with critic_per_agent, else one) and its ValueNorm,
+  // e.g. to evaluate states by hand. c in [0, num_critics()).
+  int num_critics() const { return static_cast<int>(value_norms_.size()); }
+  common::Critic& critic(int c);
+  const ValueNorm& value_norm(int c) const { return value_norms_.at(static_cast<size_t>(c)); }
 
   // Actor weights at the current version.
   common::WeightsBlob ExportWeights();
@@ -102,7 +127,9 @@ class Learner {
   std::unique_ptr<Impl> impl_;
   std::vector<ValueNorm> value_norms_;  // one per critic
   std::vector<ValueNorm> cost_value_norms_;  // one per cost critic (cost_limit set)
-  double lagrange_ = 0.0;
+  double lagrange_ = 0.0;           // the multiplier the next update uses
+  double lagrange_integral_ = 0.0;  // PID: the integral term (lagrange_lr x summed cost excess)
+  double lagrange_prev_cost_ = -1.0;  // PID: the last update's episode cost (< 0: none yet)
   std::vector<std::vector<common::MacroTransition>> pending_;  // whole episodes
   int64_t pending_transitions_ = 0;
   int64_t pending_env_steps_ = 0;

@@ -128,7 +128,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                  learner.counters().updates, learner.counters().env_steps, learner.counters().version);
   }
   common::LearnerTransport transport(sc.bind, sc.transport);
-  spdlog::info("learner: bound {} (rollouts), +1 weights, +2 requests; run dir {}", sc.bind, sc.run_dir);
+  spdlog::info("learner: bound {} (rollouts), +1 weights, +2 requests; run dir {}", transport.bound_address(),
+               sc.run_dir);
+  if (sc.on_bound) sc.on_bound(transport.bound_address());
 
   // metrics.csv (appended on resume)
   const fs::path metrics_path = fs::path(sc.run_dir) / "metrics.csv";

@@ -19,7 +19,7 @@
 namespace macmappo::learner {
 
 struct ServerConfig {
-  std::string bind = "tcp://0.0.0.0:5555";  // learner address (see common/transport.h)
+  std::string bind = "tcp://0.0.0.0:5555";  // learner address (see common/transport.h; port 0: any free)
   std::string run_dir = "runs/run";          // metrics, checkpoints, accounting
   bool resume = false;                       // continue from the newest checkpoint in run_dir
   int64_t env_steps_budget = 2000000;        // stop after this many env steps (0: no limit)
@@ -37,6 +37,9 @@ struct ServerConfig {
   common::TransportConfig transport;
   common::KeyValues worker_config;           // what workers need: scenario, params, macro, policy
   common::KeyValues run_config;              // everything, saved with checkpoints
+  // called once on the server's thread with the address bound (a tcp:// port 0 resolved), before
+  // the first on_tick; may be empty
+  std::function<void(const std::string&)> on_bound;
 };
 
 // What a run measured (for `macmappo bench pipeline`).

@@ -4,8 +4,11 @@
 #                               [--workers W] [--scale F]
 # Each experiment is a config x budget; each seed trains with `macmappo train` into
 # DIR/NAME/seed_S (skipped when that run already finished: rerunning resumes the sweep), then
-# `macmappo eval --episodes 100` (deterministic) writes DIR/NAME/seed_S/eval.json. The report
-# (docs/results.md, docs/img/results_*.png) is rebuilt from whatever runs exist.
+# `macmappo eval --episodes 100` (deterministic) writes DIR/NAME/seed_S/eval.json. A finished
+# run is skipped only when the same binary made it (DIR/NAME/seed_S/binary.sha256); a run of
+# another binary is trained again, unless --reuse-old keeps it (the report then names its binary).
+# The report (docs/results.md, docs/img/results_*.png, and docs/data/results_runs.json: every
+# run's config hash, seed, binary, final eval JSON and eval curve) is rebuilt from the runs there.
 # --scale F multiplies every budget (e.g. 0.1 for a quick look; the report states the budgets).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,6 +16,7 @@ seeds=3
 only=""
 runs=runs/experiments
 report_only=0
+reuse_old=0
 workers="$(nproc)"
 scale=1
 while [ $# -gt 0 ]; do
@@ -21,13 +25,15 @@ while [ $# -gt 0 ]; do
     --only) only="$2"; shift 2 ;;
     --runs) runs="$2"; shift 2 ;;
     --report-only) report_only=1; shift ;;
+    --reuse-old) reuse_old=1; shift ;;
     --workers) workers="$2"; shift 2 ;;
     --scale) scale="$2"; shift 2 ;;
-    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --workers W, --scale F)" >&2; exit 2 ;;
+    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --reuse-old, --workers W, --scale F)" >&2; exit 2 ;;
   esac
 done
 bin="${MACMAPPO_BIN:-build/bin/macmappo}"  # MACMAPPO_BIN: a copy, so rebuilding does not disturb a sweep
 [ -x "$bin" ] || bash scripts/build.sh
+bin_sha="$(sha256sum "$bin" | cut -d' ' -f1)"
 
 # name | config | env-step budget | extra overrides
 EXPERIMENTS=(
@@ -94,7 +100,12 @@ if [ "$report_only" -eq 0 ]; then
     steps=$(awk -v b="$budget" -v s="$scale" 'BEGIN { printf "%d", b * s }')
     for ((s = 1; s <= seeds; s++)); do
       dir="$runs/$name/seed_$s"
-      if [ -f "$dir/eval.json" ]; then echo "experiments: $dir done, skipped"; continue; fi
+      if [ -f "$dir/eval.json" ]; then
+        if [ "$reuse_old" -eq 1 ] || [ "$(cat "$dir/binary.sha256" 2>/dev/null)" = "$bin_sha" ]; then
+          echo "experiments: $dir done, skipped"; continue
+        fi
+        echo "experiments: $dir was made by another binary; training it again"
+      fi
       rm -rf "$dir"
       mkdir -p "$(dirname "$dir")"
       echo "experiments: $name seed $s, $steps env steps -> $dir"
@@ -103,6 +114,7 @@ if [ "$report_only" -eq 0 ]; then
         env_steps="$steps" $extra > "$dir.log" 2>&1
       "$bin" eval --checkpoint "$dir" --episodes 100 --json 2> /dev/null | grep '^{' > "$dir/eval.json.tmp"
       mv "$dir/eval.json.tmp" "$dir/eval.json"
+      echo "$bin_sha" > "$dir/binary.sha256"
     done
   done
 fi
@@ -130,5 +142,5 @@ for p in "${PLOTS[@]}"; do
       --title "$task: $metric" > /dev/null 2>&1 || echo "experiments: plot $task $metric failed" >&2
   done
 done
-python3 scripts/results_report.py "$runs" docs/results.md docs/img
+python3 scripts/results_report.py "$runs" docs/results.md docs/img docs/data/results_runs.json
 echo "experiments: report in docs/results.md"

@@ -17,6 +17,8 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev
   # deployment checks, plots, namespaces for the multi-host test
   docker-compose gnuplot-nox iproute2
+  # the HTML replay test opens the replay in a real headless browser
+  chromium
   # experiment reports (scripts/results_report.py) and the soak check
   python3
 )

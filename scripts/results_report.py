@@ -1,10 +1,15 @@
 #!/usr/bin/env python3
 """Builds docs/results.md from the run directories of scripts/experiments.sh.
 
-usage: results_report.py RUNS_DIR OUT_MD IMG_DIR
+usage: results_report.py RUNS_DIR OUT_MD IMG_DIR [SUMMARY_JSON]
 Every number comes from the runs: eval.json (macmappo eval --episodes 100, deterministic),
 metrics.csv (training curves, periodic deterministic evaluations), config.txt, accounting.json.
+SUMMARY_JSON (committed beside the report) gets one entry per run: experiment, seed, config hash
+(sha256 of the sorted resolved config without seeds), binary (sha256, from binary.sha256), the
+final eval JSON and the eval curve (env steps the evaluated weights were trained on, value), so
+every figure of the report can be checked without rerunning.
 """
+import hashlib
 import csv
 import glob
 import json
@@ -85,8 +90,31 @@ def first_reach_train(metrics_path, column, anchor, level, window=10):
     return None
 
 
+def config_hash(kv):
+    """sha256 of the resolved config without the seeds: equal for the seeds of one experiment."""
+    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items()) if k not in ("seed", "base_seed"))
+    return hashlib.sha256(body.encode()).hexdigest()[:16]
+
+
+def eval_curve(metrics_path, column):
+    """(eval_env_steps, value) at every change of the reported periodic evaluation."""
+    curve, last = [], None
+    with open(metrics_path) as f:
+        for row in csv.DictReader(f):
+            v = row.get(column, "")
+            if v == "":
+                continue
+            point = (int(float(row.get("eval_env_steps") or row["env_steps"])), float(v))
+            if point != last:
+                curve.append(list(point))
+                last = point
+    return curve
+
+
 def main():
     runs, out_md, img = sys.argv[1:4]
+    summary_path = sys.argv[4] if len(sys.argv) > 4 else None
+    summary = []
     rows = []
     configs = {}
     for exp_dir in sorted(glob.glob(os.path.join(runs, "*"))):
@@ -103,6 +131,13 @@ def main():
             with open(os.path.join(d, "metrics.csv")) as f:
                 last = list(csv.DictReader(f))[-1]
             seeds.append({"dir": d, "eval": ev, "kv": kv, "acc": acc, "last": last})
+            binary = os.path.join(d, "binary.sha256")
+            scen = kv.get("scenario", "?")
+            column = ANCHORS[scen]["curve"] if scen in ANCHORS else "eval_return"
+            summary.append({"experiment": name, "seed": int(kv.get("seed", "0")), "config_hash": config_hash(kv),
+                            "binary_sha256": open(binary).read().strip() if os.path.exists(binary) else None,
+                            "env_steps": acc.get("env_steps"), "eval": ev,
+                            "eval_curve_column": column, "eval_curve": eval_curve(os.path.join(d, "metrics.csv"), column)})
         if not seeds:
             continue
         kv = seeds[0]["kv"]
@@ -234,6 +269,11 @@ def main():
         lines.append("</details>")
     # the hand-written part (targets, what was tried) lives in docs/results_notes.md and is
     # appended as it is
+    if summary_path:
+        os.makedirs(os.path.dirname(summary_path) or ".", exist_ok=True)
+        with open(summary_path, "w") as f:
+            json.dump(summary, f, indent=0, separators=(",", ":"))
+            f.write("\n")
     notes = os.path.join(os.path.dirname(out_md), "results_notes.md")
     with open(out_md, "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -33,6 +33,7 @@ macmappo_add_test(learner_test
     common/nets/networks_test.cc
     learner/event_writer_test.cc
     learner/learner_test.cc
+    learner/learner_wiring_test.cc
     learner/learning_test.cc
   LIBS macmappo::learner macmappo::actor_worker
   LABELS torch)

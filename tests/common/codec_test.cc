@@ -268,6 +268,9 @@ struct BadCase {
   std::string reason_part;
 };
 
+// How gtest names a case in its listing and messages (not the raw bytes of the struct).
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name << " (" << c.bytes.size() << " bytes)"; }
+
 class CodecRejectionTest : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(CodecRejectionTest, RejectsWithAReason) {

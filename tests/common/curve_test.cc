@@ -111,11 +111,11 @@ TEST(CurveKeysTest, OnlyThisMachinesAddressesAreLocal) {
 class CurveLearner {
  public:
   CurveLearner(const std::string& address, const TransportConfig& c) {
-    std::promise<void> bound;
+    std::promise<std::string> bound;
     auto ready = bound.get_future();
     run_ = std::async(std::launch::async, [this, address, c, &bound] {
       LearnerTransport t(address, c);
-      bound.set_value();
+      bound.set_value(t.bound_address());
       while (!stop_.load()) {
         const auto in = t.Poll(milliseconds(5));
         if (in.kind == LearnerTransport::Kind::kRequest) t.Reply("welcome:" + in.bytes);
@@ -129,8 +129,11 @@ class CurveLearner {
         handshake_failed_.store(s.handshake_failed);
       }
     });
-    ready.wait();
+    // bounded: a learner thread that failed to bind never sets it
+    if (ready.wait_for(std::chrono::seconds(30)) == std::future_status::ready) address_ = ready.get();
   }
+  // Where it is bound (port 0 resolved).
+  const std::string& address() const { return address_; }
   ~CurveLearner() {
     stop_.store(true);
     run_.get();
@@ -148,6 +151,7 @@ class CurveLearner {
   std::mutex mu_;
   std::vector<std::string> received_;
   std::future<void> run_;
+  std::string address_;
 };
 
 TEST(CurveTransportTest, OnlyListedWorkersGetMessagesInOrWeightsOut) {
@@ -157,8 +161,8 @@ TEST(CurveTransportTest, OnlyListedWorkersGetMessagesInOrWeightsOut) {
   lc.curve.public_key = server.public_key;
   lc.curve.secret_key = server.secret_key;
   lc.curve.allowed_keys = {good.public_key};
-  const std::string address = "tcp://127.0.0.1:" + std::to_string(FreePorts());
-  CurveLearner learner(address, lc);
+  CurveLearner learner("tcp://127.0.0.1:0", lc);
+  const std::string address = learner.address();
 
   // a worker whose key is not listed, and a plain client without CURVE
   TransportConfig sc;

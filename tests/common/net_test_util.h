@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <string>
 #include <thread>
 
 namespace macmappo::common {
@@ -22,29 +23,36 @@ inline bool Eventually(F done) {
   return true;
 }
 
-// A loopback port P with P, P+1 and P+2 free right now (asked of the kernel, not guessed).
-inline int FreePorts() {
-  for (int tries = 0; tries < 100; ++tries) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+// A loopback TCP port the kernel chose, bound (not listening) for as long as this object lives:
+// nobody else can bind it meanwhile, and a connection to it is refused. For "nobody is at this
+// address" tests. Learners in tests bind port 0 instead and report the port they got.
+class HeldPort {
+ public:
+  HeldPort() {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
     sockaddr_in a{};
     a.sin_family = AF_INET;
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     socklen_t len = sizeof(a);
-    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
-    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-    ::close(fd);
-    const int p = ntohs(a.sin_port);
-    bool free = p < 65530;
-    for (int k = 1; k <= 2 && free; ++k) {
-      const int f = ::socket(AF_INET, SOCK_STREAM, 0);
-      sockaddr_in b = a;
-      b.sin_port = htons(static_cast<uint16_t>(p + k));
-      free = ::bind(f, reinterpret_cast<sockaddr*>(&b), sizeof(b)) == 0;
-      ::close(f);
+    if (fd_ >= 0 && ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0 &&
+        ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) == 0) {
+      port_ = ntohs(a.sin_port);
     }
-    if (free) return p;
   }
-  return -1;
-}
+  ~HeldPort() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  HeldPort(const HeldPort&) = delete;
+  HeldPort& operator=(const HeldPort&) = delete;
+  int port() const { return port_; }  // -1 when the kernel gave none
+  std::string address() const { return "tcp://127.0.0.1:" + std::to_string(port_); }
+
+ private:
+  int fd_ = -1;
+  int port_ = -1;
+};
+
+// The port of a bound tcp:// address ("tcp://127.0.0.1:4321" -> 4321).
+inline int PortOf(const std::string& address) { return std::stoi(address.substr(address.rfind(':') + 1)); }
 
 }  // namespace macmappo::common

@@ -37,11 +37,11 @@ TEST(TransportTest, DerivesThreeEndpointsFromOneAddress) {
 // request/reply, push/pull and pub/sub through one learner (its own thread) and one worker
 void RoundTrip(const std::string& address) {
   TransportConfig c;
-  std::promise<void> bound;
+  std::promise<std::string> bound;
   std::atomic<bool> worker_got_broadcast{false};
   auto learner_side = std::async(std::launch::async, [&]() -> std::string {
     LearnerTransport learner(address, c);
-    bound.set_value();
+    bound.set_value(learner.bound_address());
     // answer one request, take one rollout, then publish until the worker has seen it
     std::string rollout;
     bool answered = false;
@@ -56,8 +56,9 @@ void RoundTrip(const std::string& address) {
     }
     return answered ? rollout : "";
   });
-  bound.get_future().wait();
-  WorkerTransport worker(address, c);
+  std::future<std::string> bound_at = bound.get_future();
+  ASSERT_EQ(bound_at.wait_for(std::chrono::seconds(30)), std::future_status::ready) << "the learner never bound";
+  WorkerTransport worker(bound_at.get(), c);
   const std::optional<std::string> reply = worker.Request("hello", milliseconds(5000));
   ASSERT_TRUE(reply.has_value());
   EXPECT_EQ(*reply, "welcome:hello");
@@ -78,8 +79,25 @@ TEST(TransportTest, WorksOverIpc) {
 }
 
 TEST(TransportTest, WorksOverTcpLoopback) {
-  // a port range unlikely to be in use; bind failure would throw and fail the test loudly
-  RoundTrip("tcp://127.0.0.1:" + std::to_string(FreePorts()));
+  // port 0: the kernel picks P (P+1 and P+2 free too), held from the moment it is found
+  RoundTrip("tcp://127.0.0.1:0");
+}
+
+TEST(TransportTest, PortZeroBindsThreeConsecutivePortsAndReportsThem) {
+  LearnerTransport learner("tcp://127.0.0.1:0", TransportConfig{});
+  const std::string at = learner.bound_address();
+  ASSERT_EQ(at.rfind("tcp://127.0.0.1:", 0), 0u) << at;
+  const int port = PortOf(at);
+  EXPECT_GT(port, 0);
+  // all three are taken now: a second learner at the same address cannot bind
+  EXPECT_THROW(LearnerTransport(at, TransportConfig{}), std::runtime_error);
+  for (int k = 1; k <= 2; ++k) {
+    EXPECT_THROW(LearnerTransport("tcp://127.0.0.1:" + std::to_string(port + k), TransportConfig{}),
+                 std::runtime_error)
+        << "port " << port + k;
+  }
+  // a worker cannot connect to port 0: it would name no learner
+  EXPECT_THROW(WorkerTransport("tcp://127.0.0.1:0", TransportConfig{}), std::invalid_argument);
 }
 
 TEST(TransportTest, LearnersClosedAsTheirWorkersLeaveDoNotStallTheSharedContext) {
@@ -88,15 +106,14 @@ TEST(TransportTest, LearnersClosedAsTheirWorkersLeaveDoNotStallTheSharedContext)
   // learner in this process (one context) would never hear from its workers.
   TransportConfig c;
   for (int i = 0; i < 40; ++i) {
-    const std::string address = "tcp://127.0.0.1:" + std::to_string(FreePorts());
-    auto learner = std::make_unique<LearnerTransport>(address, c);
-    auto worker = std::make_unique<WorkerTransport>(address, c);
+    auto learner = std::make_unique<LearnerTransport>("tcp://127.0.0.1:0", c);
+    auto worker = std::make_unique<WorkerTransport>(learner->bound_address(), c);
     ASSERT_TRUE(worker->Send("rollout"));
     ASSERT_TRUE(Eventually([&] { return learner->Poll(milliseconds(1)).kind == LearnerTransport::Kind::kWorker; }));
     learner.reset();
     worker.reset();
   }
-  RoundTrip("tcp://127.0.0.1:" + std::to_string(FreePorts()));
+  RoundTrip("tcp://127.0.0.1:0");
 }
 
 TEST(TransportTest, BindFailureNamesTheEndpoint) {
@@ -146,9 +163,9 @@ class SmallLimitTest : public ::testing::Test {
       return learner.stats().disconnects >= n;
     });
   }
-  const int port = FreePorts();
-  const std::string address = "tcp://127.0.0.1:" + std::to_string(port);
-  LearnerTransport learner{address, Limited()};
+  LearnerTransport learner{"tcp://127.0.0.1:0", Limited()};
+  const std::string address = learner.bound_address();
+  const int port = PortOf(address);
 };
 
 TEST_F(SmallLimitTest, AFrameAnnouncingATebibyteIsRefusedFromItsHeader) {

@@ -63,19 +63,23 @@ TEST(GaeTest, TruncationWithoutBootstrapTreatsTheTimeLimitAsTerminal) {
   EXPECT_NEAR(adv[0], 0.5 - 0.3, kTol);
 }
 
-TEST(GaeTest, ConstantGammaGivesADifferentWrongAnswer) {
-  // the same data as agent A above, but discounting every macro-action by one gamma
-  const double g = 0.9, lam = 0.5;
-  const std::vector<GaeStep> a = AgentA(g);
-  std::vector<double> adv(3), ret(3);
-  ComputeGae(a, lam, true, adv, ret);
-  std::vector<GaeStep> constant = a;
-  for (GaeStep& s : constant) s.gamma_pow = g;  // the reference code's formula
-  std::vector<double> adv_c(3), ret_c(3);
-  ComputeGae(constant, lam, true, adv_c, ret_c);
-  EXPECT_NEAR(adv_c[2], adv[2], kTol) << "a one-step macro-action agrees";
-  EXPECT_GT(std::abs(adv_c[0] - adv[0]), 0.05);
-  EXPECT_GT(std::abs(adv_c[1] - adv[1]), 0.05);
+// With lambda = 1, one macro-action of tau steps (its reward discounted within, gamma^tau) must
+// return exactly what tau primitive steps with the same rewards and the same end value return,
+// whatever the values in between: the discount follows the duration. A learner that discounted
+// each macro-action by one gamma would get 3 + 0.9 * 5 = 7.5 instead of 3 + 0.729 * 5 = 6.645.
+TEST(GaeTest, AMacroActionOfTauStepsReturnsWhatTauPrimitiveStepsReturn) {
+  const double g = 0.9, r0 = 1.0, r1 = 2.0, r2 = -0.5, v_end = 5.0;
+  const double macro_reward = r0 + g * r1 + g * g * r2;  // 1 + 1.8 - 0.405 = 2.395
+  const std::vector<GaeStep> macro = {{macro_reward, g * g * g, false, true, 0.7, v_end}};
+  // the same three steps one at a time, with arbitrary values in between
+  const std::vector<GaeStep> prim = {
+      {r0, g, false, false, 0.7, -3.0}, {r1, g, false, false, -3.0, 11.0}, {r2, g, false, true, 11.0, v_end}};
+  std::vector<double> adv_m(1), ret_m(1), adv_p(3), ret_p(3);
+  ComputeGae(macro, 1.0, true, adv_m, ret_m);
+  ComputeGae(prim, 1.0, true, adv_p, ret_p);
+  EXPECT_NEAR(ret_m[0], 2.395 + 0.729 * 5.0, kTol);
+  EXPECT_NEAR(ret_p[0], ret_m[0], kTol);
+  EXPECT_NEAR(adv_p[0], adv_m[0], kTol);
 }
 
 TEST(ValueNormTest, MatchesHandComputedStatistics) {

@@ -26,6 +26,7 @@
 #include "common/transport.h"
 #include "proto/macmappo.pb.h"
 #include "tests/cli/cli_test_util.h"
+#include "tests/common/child_process.h"
 #include "tests/common/event_reader.h"
 #include "tests/common/net_test_util.h"
 
@@ -48,102 +49,10 @@ fs::path TempDir(const std::string& name) {
   return d;
 }
 
-// A child process running `sh -c command`, killed if still running at destruction.
-class Child {
- public:
-  explicit Child(const std::string& command) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::setpgid(0, 0);
-      execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-  }
-  ~Child() {
-    if (pid_ > 0) {
-      ::kill(-pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  // Waits up to `timeout` for the exit; returns the exit code, or -1 on timeout / signal.
-  int Wait(std::chrono::seconds timeout) {
-    auto f = std::async(std::launch::async, [p = pid_] {
-      int status = 0;
-      ::waitpid(p, &status, 0);
-      return status;
-    });
-    if (f.wait_for(timeout) != std::future_status::ready) {
-      ::kill(-pid_, SIGKILL);
-      f.wait();
-      pid_ = -1;
-      return -1;
-    }
-    const int status = f.get();
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
-
-// A child `sh -c command` whose stdout and stderr come back on a pipe, line by line.
-class PipedChild {
- public:
-  explicit PipedChild(const std::string& command) {
-    int fds[2];
-    if (::pipe(fds) != 0) return;
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::setpgid(0, 0);
-      ::dup2(fds[1], 1);
-      ::dup2(fds[1], 2);
-      ::close(fds[0]);
-      execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    ::close(fds[1]);
-    out_ = ::fdopen(fds[0], "r");
-  }
-  ~PipedChild() {
-    Kill(SIGKILL);
-    if (out_ != nullptr) std::fclose(out_);
-  }
-  // Reads lines until one contains `needle` (true) or the output ends (false).
-  bool ReadUntil(const std::string& needle) {
-    char line[4096];
-    while (out_ != nullptr && std::fgets(line, sizeof(line), out_) != nullptr) {
-      log_ += line;
-      if (std::string(line).find(needle) != std::string::npos) return true;
-    }
-    return false;
-  }
-  // Sends `sig` to the child's process group, leaving it running.
-  void Signal(int sig) {
-    if (pid_ > 0) ::kill(-pid_, sig);
-  }
-  void Kill(int sig) {
-    if (pid_ > 0) {
-      ::kill(-pid_, sig);
-      ::waitpid(pid_, nullptr, 0);
-      pid_ = -1;
-    }
-  }
-  // Reads to the end and returns the exit code (-1 when killed by a signal).
-  int Finish() {
-    ReadUntil("\x01never\x01");
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  const std::string& log() const { return log_; }
-
- private:
-  pid_t pid_ = -1;
-  FILE* out_ = nullptr;
-  std::string log_;
-};
+// Children whose output is read (PipedChild) or only waited for (Child): the same bounded
+// process helper (tests/common/child_process.h).
+using PipedChild = testing::ChildProcess;
+using Child = testing::ChildProcess;
 
 // Runs `cmd` through the shell; true on exit status 0.
 bool Sh(const std::string& cmd) { return std::system(cmd.c_str()) == 0; }
@@ -295,9 +204,10 @@ TEST(RuntimeTest, TrainRunsLearnerAndTwoWorkerProcessesOverLoopbackTcp) {
 
 TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
   const fs::path run = TempDir("bad_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  Child learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
-                " --expected-workers 1 " + kSmallRun + " > /dev/null 2>&1");
+  Child learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() + " --expected-workers 1 " +
+                kSmallRun);
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
   common::WorkerTransport attacker(addr, common::TransportConfig{});
   // a request that does not parse is answered with a refusal, not a crash
   const auto reply = attacker.Request("\xff\x01garbage", std::chrono::milliseconds(10000));
@@ -325,29 +235,30 @@ TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
   }
   // a real worker then finishes the run
   Child w0(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
-  EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
-  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0) << learner.log();
+  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0) << w0.log();
   std::ifstream a(run / "accounting.json");
   const json acc = json::parse(a);
   EXPECT_EQ(acc.at("workers").at("-1").at("invalid_messages").get<int>(), 3);
   EXPECT_EQ(acc.at("version").get<int>(), 4) << "training went on";
   EXPECT_EQ(acc.at("workers").at("0").at("sent"), acc.at("workers").at("0").at("received"));
+  ExpectNothingLost(acc);
   fs::remove_all(run);
 }
 
 TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
   const fs::path run = TempDir("apart_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  Child learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
-                " --expected-workers 2 " + kSmallRun + " > " + run.string() + ".learner.log 2>&1");
+  Child learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() + " --expected-workers 2 " +
+                kSmallRun);
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
   Child w0(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
   Child w1(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
-  EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
-  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0);
-  EXPECT_EQ(w1.Wait(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0) << learner.log();
+  EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0) << w0.log();
+  EXPECT_EQ(w1.Wait(std::chrono::seconds(30)), 0) << w1.log();
   ExpectCompleteRun(run, 2, 4);
   fs::remove_all(run);
-  fs::remove(run.string() + ".learner.log");
 }
 
 TEST(RuntimeTest, CtrlCWritesAFinalCheckpointAndStopsEveryProcessCleanly) {
@@ -373,16 +284,21 @@ TEST(RuntimeTest, CtrlCWritesAFinalCheckpointAndStopsEveryProcessCleanly) {
       EXPECT_TRUE(w.at("clean_exit").get<bool>()) << "worker " << id;
     }
   }
+  ExpectNothingLost(acc);
   fs::remove_all(run);
 }
 
 TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
   const fs::path run = TempDir("resume_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  const std::string learner_cmd = kCli + " learner --bind " + addr + " --run-dir " + run.string() +
-                                  " --expected-workers 2 updates=12 checkpoint_every=2 batch_size=1000 num_envs=4 "
-                                  "ppo_epochs=2 eval_every_episodes=0 env_steps=0";
-  PipedChild first(learner_cmd);
+  const std::string learner_args = " --run-dir " + run.string() +
+                                   " --expected-workers 2 updates=12 checkpoint_every=2 batch_size=1000 num_envs=4 "
+                                   "ppo_epochs=2 eval_every_episodes=0 env_steps=0";
+  PipedChild first(kCli + " learner --bind tcp://127.0.0.1:0" + learner_args);
+  // the restarted learner binds the address the first one got (the kernel chose it; between the
+  // kill and the restart another process could take it, which this test accepts as unlikely)
+  const std::string addr = first.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << first.log();
+  const std::string learner_cmd = kCli + " learner --bind " + addr + learner_args;
   Child w0(kCli + " worker --connect " + addr + " --learner-timeout 3 > /dev/null 2>&1");
   Child w1(kCli + " worker --connect " + addr + " --learner-timeout 3 > /dev/null 2>&1");
   ASSERT_TRUE(first.ReadUntil("update 5 |")) << first.log();
@@ -411,10 +327,11 @@ TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
 
 TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
   const fs::path run = TempDir("silent_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  PipedChild learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+  PipedChild learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
                      " --expected-workers 1 updates=100000 batch_size=1000 num_envs=4 ppo_epochs=1 "
                      "eval_every_episodes=0 env_steps=0 worker_timeout_s=1.5");
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
   PipedChild worker(kCli + " worker --connect " + addr + " --learner-timeout 60");
   ASSERT_TRUE(learner.ReadUntil("update 1 |")) << learner.log();
   worker.Signal(SIGSTOP);  // alive but silent: no heartbeats, no data
@@ -425,6 +342,9 @@ TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
   learner.Signal(SIGINT);
   EXPECT_EQ(learner.Finish(), 0) << learner.log();
   EXPECT_EQ(worker.Finish(), 0) << worker.log();
+  // the worker that was declared gone and came back is still fully accounted for
+  std::ifstream a(run / "accounting.json");
+  ExpectNothingLost(json::parse(a));
   fs::remove_all(run);
 }
 
@@ -433,10 +353,11 @@ TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
 // out the 5-s pause (with the first batch's share it did, every update after the first).
 TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfEachVersion) {
   const fs::path run = TempDir("growing_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  PipedChild learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+  PipedChild learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
                      " --expected-workers 1 batch_size=400 batch_size_end=2000 env_steps=12000 num_envs=4 "
                      "ppo_epochs=1 eval_every_episodes=0 pace=true");
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
   PipedChild worker(kCli + " worker --connect " + addr);
   EXPECT_EQ(learner.Finish(), 0) << learner.log();
   EXPECT_EQ(worker.Finish(), 0) << worker.log();
@@ -468,9 +389,10 @@ TEST(RuntimeTest, AWorkerBehindTheLearnersWeightsGetsThemAgain) {
   const std::string small = " batch_size=1000 num_envs=4 ppo_epochs=1 eval_every_episodes=0 env_steps=0";
   const auto first = testing::RunCli("train --workers 1 --run-dir " + run.string() + " updates=2 checkpoint_every=1" + small);
   ASSERT_EQ(first.exit_code, 0) << first.output;
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  PipedChild learner(kCli + " learner --resume --bind " + addr + " --run-dir " + run.string() +
+  PipedChild learner(kCli + " learner --resume --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
                      " --expected-workers 1 updates=100000" + small);
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
   common::WorkerTransport t(addr, common::TransportConfig{});
   common::ReplyDecoded cr, hr;
   const auto c = t.Request(common::EncodeConfigRequest({}), std::chrono::milliseconds(20000));
@@ -520,17 +442,19 @@ TEST(RuntimeTest, AWorkerBehindTheLearnersWeightsGetsThemAgain) {
 
 TEST(RuntimeTest, AWorkerWhoseLearnerIsGoneRetriesThenExitsWithAClearMessage) {
   // nobody at the address from the start: back off, retry, give up at the deadline
-  const std::string nobody = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
+  const common::HeldPort held;  // bound by this test, listening nowhere: connections are refused
+  const std::string nobody = held.address();
   const auto r = testing::RunCli("worker --connect " + nobody + " --connect-deadline 1.5");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("no learner answered at " + nobody + " within 2 s"), std::string::npos) << r.output;
 
   // the learner dies mid-run: the worker notices its silence, tries to register again, exits
   const fs::path run = TempDir("gone_run");
-  const std::string addr = "tcp://127.0.0.1:" + std::to_string(common::FreePorts());
-  PipedChild learner(kCli + " learner --bind " + addr + " --run-dir " + run.string() +
+  PipedChild learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
                      " --expected-workers 1 updates=100000 batch_size=1000 num_envs=4 ppo_epochs=1 "
                      "eval_every_episodes=0 env_steps=0");
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
   PipedChild worker(kCli + " worker --connect " + addr + " --learner-timeout 1 --connect-deadline 2");
   ASSERT_TRUE(learner.ReadUntil("update 1 |")) << learner.log();
   learner.Kill(SIGKILL);
@@ -543,36 +467,13 @@ TEST(RuntimeTest, AWorkerWhoseLearnerIsGoneRetriesThenExitsWithAClearMessage) {
 TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
   const fs::path run = TempDir("kill_run");
   // train runs with its output on a pipe; the test reacts to its progress lines
-  int fds[2];
-  ASSERT_EQ(::pipe(fds), 0);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::dup2(fds[1], 1);
-    ::dup2(fds[1], 2);
-    ::close(fds[0]);
-    const std::string dir = run.string();
-    execl(kCli.c_str(), "macmappo", "train", "--workers", "2", "--run-dir", dir.c_str(), "updates=30",
-          "batch_size=1000", "num_envs=4", "ppo_epochs=2", "eval_every_episodes=0", "env_steps=0",
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  ::close(fds[1]);
-  FILE* out = ::fdopen(fds[0], "r");
-  std::string log;
-  char line[4096];
-  bool killed = false;
-  while (std::fgets(line, sizeof(line), out) != nullptr) {
-    log += line;
-    if (!killed && std::string(line).find("update 2 |") != std::string::npos) {
-      // SIGKILL the oldest worker process of this train
-      killed = Sh("pkill -KILL -o -P " + std::to_string(pid) + " macmappo");
-    }
-  }
-  std::fclose(out);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(killed) << log;
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log;
+  PipedChild train(kCli + " train --workers 2 --run-dir " + run.string() +
+                   " updates=30 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=0 env_steps=0");
+  ASSERT_TRUE(train.ReadUntil("update 2 |")) << train.log();
+  // SIGKILL the oldest worker process of this train
+  ASSERT_TRUE(Sh("pkill -KILL -o -P " + std::to_string(train.pid()) + " macmappo")) << train.log();
+  EXPECT_EQ(train.Finish(std::chrono::seconds(180)), 0) << train.log();
+  const std::string log = train.log();
   EXPECT_NE(log.find("restarting"), std::string::npos) << log;
   EXPECT_NE(log.find("1 worker restarts"), std::string::npos) << log;
   std::ifstream a(run / "accounting.json");
@@ -599,7 +500,7 @@ TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
 // learner by its own veth link (10.213.<k+1>.1 learner side, .2 worker side).
 class NetLab {
  public:
-  explicit NetLab(int workers) : tag_(std::to_string(::getpid() % 10000)), workers_(workers) {
+  explicit NetLab(int workers) : tag_(std::to_string(::getpid())), workers_(workers) {  // pids are unique
     if (::geteuid() != 0 || !Sh("command -v ip > /dev/null 2>&1") || !Sh("ip netns list > /dev/null 2>&1")) {
       why_ = "needs root and iproute2 (ip netns)";
       return;
@@ -646,11 +547,14 @@ TEST(RuntimeMultiHostTest, APartitionedWorkerDropsBoundedCountedAndResumes) {
   NetLab lab(1);
   if (!lab.why().empty()) GTEST_SKIP() << lab.why() << "; partition test skipped";
   const fs::path run = TempDir("partition_run");
-  const int port = 42000 + ::getpid() % 9000;
-  PipedChild learner("ip netns exec " + lab.learner() + " " + kCli + " learner --insecure --bind tcp://0.0.0.0:" +
-                     std::to_string(port) + " --run-dir " + run.string() +
+  // the learner's namespace has a port space of its own; the kernel picks the port there
+  PipedChild learner("ip netns exec " + lab.learner() + " " + kCli + " learner --insecure --bind tcp://0.0.0.0:0" +
+                     " --run-dir " + run.string() +
                      " --expected-workers 1 updates=12 batch_size=1000 num_envs=4 ppo_epochs=2 "
                      "eval_every_episodes=0 env_steps=0 worker_timeout_s=300 pace=false");
+  const std::string bound = learner.BoundAddress();
+  ASSERT_FALSE(bound.empty()) << learner.log();
+  const int port = common::PortOf(bound);
   // a small buffer and ZeroMQ queue, so the partition fills them quickly
   PipedChild worker("ip netns exec " + lab.worker(0) + " " + kCli + " worker --connect tcp://" + lab.learner_ip(0) +
                     ":" + std::to_string(port) +
@@ -692,16 +596,20 @@ TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
     ASSERT_TRUE(Sh(kCli + " keygen --out " + (keys / k).string() + " > /dev/null"));
   }
   const std::string k = keys.string();
-  const int port = 42000 + ::getpid() % 9000;
-  const std::string at0 = " --connect tcp://10.213.1.1:" + std::to_string(port);
-  const std::string at1 = " --connect tcp://10.213.2.1:" + std::to_string(port);
   // binding 0.0.0.0 without keys (or --insecure) is refused outright
-  EXPECT_NE(testing::RunCli("learner --bind tcp://0.0.0.0:" + std::to_string(port) + " --run-dir " + run.string() +
-                            " " + kSmallRun).exit_code, 0);
+  const auto unkeyed = testing::RunCli("learner --bind tcp://0.0.0.0:0 --run-dir " + run.string() + " " + kSmallRun);
+  EXPECT_EQ(unkeyed.exit_code, 2) << unkeyed.output;
+  EXPECT_NE(unkeyed.output.find("can be reached from other machines"), std::string::npos) << unkeyed.output;
   {
-    Child learner("ip netns exec " + l + " " + kCli + " learner --bind tcp://0.0.0.0:" + std::to_string(port) +
-                  " --curve-secret " + k + "/learner.key --curve-allow " + k + "/allowed --run-dir " + run.string() +
-                  " --expected-workers 2 " + kSmallRun + " > /dev/null 2>&1");
+    // the learner's namespace has a port space of its own; the kernel picks the port there
+    Child learner("ip netns exec " + l + " " + kCli + " learner --bind tcp://0.0.0.0:0" + " --curve-secret " + k +
+                  "/learner.key --curve-allow " + k + "/allowed --run-dir " + run.string() + " --expected-workers 2 " +
+                  kSmallRun);
+    const std::string bound = learner.BoundAddress();
+    ASSERT_FALSE(bound.empty()) << learner.log();
+    const int port = common::PortOf(bound);
+    const std::string at0 = " --connect tcp://10.213.1.1:" + std::to_string(port);
+    const std::string at1 = " --connect tcp://10.213.2.1:" + std::to_string(port);
     // a worker with an unlisted key and one without CURVE are turned away and say why
     const auto stranger = testing::RunCli("worker" + at0 + " --connect-deadline 20 --curve-secret " + k +
                                           "/stranger.key --curve-server " + k + "/learner.pub", "ip netns exec " + w0);
@@ -714,9 +622,9 @@ TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
              "/allowed/w0.key --curve-server " + k + "/learner.pub > /dev/null 2>&1");
     Child c1("ip netns exec " + w1 + " " + kCli + " worker" + at1 + " --curve-secret " + k +
              "/allowed/w1.key --curve-server " + k + "/learner.pub > /dev/null 2>&1");
-    EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0);
-    EXPECT_EQ(c0.Wait(std::chrono::seconds(30)), 0);
-    EXPECT_EQ(c1.Wait(std::chrono::seconds(30)), 0);
+    EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0) << learner.log();
+    EXPECT_EQ(c0.Wait(std::chrono::seconds(30)), 0) << c0.log();
+    EXPECT_EQ(c1.Wait(std::chrono::seconds(30)), 0) << c1.log();
   }
   // only the two listed workers got in: theirs are the only messages (none invalid) and
   // accounted ids; the learner counted the refused handshakes

@@ -72,6 +72,9 @@ struct ModeCase {
   std::string mode;  // async, sync, primitive, primitive_continuous, pd
 };
 
+// How gtest names a case in its listing and messages (not the raw bytes of the struct).
+void PrintTo(const ModeCase& c, std::ostream* os) { *os << c.scenario << "/" << c.mode; }
+
 class MacroAccountingTest : public ::testing::TestWithParam<ModeCase> {};
 
 MacroConfig ConfigFor(const std::string& mode) {
@@ -159,6 +162,81 @@ std::vector<ModeCase> AllCases() {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllScenariosAndModes, MacroAccountingTest, ::testing::ValuesIn(AllCases()),
+                         [](const auto& info) { return info.param.scenario + "_" + info.param.mode; });
+
+// Every agent's transitions stitch into one trajectory of states: transition k starts in the
+// state where transition k-1 ended, and each ends in the joint observation the env shows at
+// start_t + duration, the last one in the final observation before the reset. The expected
+// states come from the plain env after every primitive step (the step observer), not from the
+// macro layer's own bookkeeping.
+class MacroStitchingTest : public ::testing::TestWithParam<ModeCase> {};
+
+TEST_P(MacroStitchingTest, EachTransitionEndsInTheStateTheNextOneStartsFrom) {
+  const ModeCase& mc = GetParam();
+  MacroConfig config;
+  config.sync = mc.mode == "sync";
+  MacroEnv e(mc.scenario, Params(mc.scenario), config, 11);
+  const common::TaskSpec& task = e.task();
+  ASSERT_EQ(task.state_dim, e.env().spec().total_obs_dim) << "no extras: the state is the joint observation";
+  // the env's joint observation after step t (= at t + 1), per episode
+  std::map<int64_t, std::map<int, std::vector<float>>> seen;
+  e.set_step_observer([&](const StepRecord& s) {
+    std::vector<float> obs(static_cast<size_t>(task.state_dim));
+    e.env().ObserveAll(obs.data());
+    seen[s.episode_id][s.t + 1] = std::move(obs);
+  });
+  std::map<std::pair<int64_t, int>, std::vector<MacroTransition>> by;  // (episode, agent)
+  std::map<int64_t, std::vector<float>> first_state;                   // at t = 0
+  std::map<int64_t, int> lengths;
+  std::mt19937_64 rng(3);
+  common::TransitionBatch batch;
+  while (lengths.size() < 4) {
+    if (first_state.count(e.episode_id()) == 0) first_state[e.episode_id()].assign(e.state().begin(), e.state().end());
+    const int64_t episode = e.episode_id();
+    DecideRandomly(e, rng);
+    batch.Clear();
+    const AdvanceResult r = e.Advance(batch);
+    for (const MacroTransition& t : batch) by[{t.episode_id, t.agent}].push_back(t);
+    if (r.episode_ended) lengths[episode] = e.last_episode().length;
+  }
+  for (const auto& [episode, length] : lengths) {
+    for (int i = 0; i < task.num_agents(); ++i) {
+      const std::vector<MacroTransition>& ts = by[{episode, i}];
+      ASSERT_FALSE(ts.empty());
+      const int off = task.agents[i].obs_offset, dim = task.agents[i].obs_dim;
+      std::vector<float> expected_state = first_state.at(episode);
+      for (size_t k = 0; k < ts.size(); ++k) {
+        const MacroTransition& t = ts[k];
+        SCOPED_TRACE("episode " + std::to_string(episode) + " agent " + std::to_string(i) + " transition " +
+                     std::to_string(k));
+        // it starts where the previous one ended (the reset's observation for the first)
+        EXPECT_EQ(t.state, expected_state);
+        EXPECT_EQ(t.obs, std::vector<float>(expected_state.begin() + off, expected_state.begin() + off + dim));
+        // it ends in what the env showed at start_t + duration
+        const int end_t = t.start_t + t.duration;
+        ASSERT_EQ(seen[episode].count(end_t), 1u) << "step " << end_t;
+        const std::vector<float>& at_end = seen[episode].at(end_t);
+        EXPECT_EQ(t.next_state, at_end);
+        EXPECT_EQ(t.next_obs, std::vector<float>(at_end.begin() + off, at_end.begin() + off + dim));
+        expected_state = t.next_state;
+      }
+      // the last one ends at the episode's end, in the final observation before the reset
+      EXPECT_EQ(ts.back().start_t + ts.back().duration, length);
+      EXPECT_EQ(ts.back().next_state, seen[episode].at(length));
+      EXPECT_TRUE(ts.back().done());
+    }
+  }
+}
+
+std::vector<ModeCase> StitchingCases() {
+  std::vector<ModeCase> cases;
+  for (const std::string& s : env::ScenarioNames()) {
+    for (const char* m : {"async", "sync"}) cases.push_back({s, m});
+  }
+  return cases;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllScenariosBothSyncModes, MacroStitchingTest, ::testing::ValuesIn(StitchingCases()),
                          [](const auto& info) { return info.param.scenario + "_" + info.param.mode; });
 
 class MacroScenarioTest : public ::testing::TestWithParam<std::string> {};
