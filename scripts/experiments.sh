@@ -57,6 +57,8 @@ EXPERIMENTS=(
   # ... and the reward / cost trade-off over limits
   "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
   "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
+  # the limit with headroom and the PID multiplier (session 10: under 0.5 over 1,000 episodes)
+  "spread_macro_cost0.4_pid|configs/simple_spread_macro.conf|2000000|cost_limit=0.4 lagrange_kp=1 lagrange_kd=1"
   # simple_reference macro with macro-actions of at most 10 steps and the PD gain 1 (sessions 3-8)
   "reference_macro_m10kd1|configs/simple_reference_macro.conf|2000000|max_macro_steps=10 pd_kd=1"
   # simple_spread macro with the PD controller's default derivative gain 1 (sessions 7-8, before
