@@ -72,10 +72,13 @@ struct TrainFlags {
 };
 
 // Local worker processes: fork + exec of this binary's `worker` command; restarted when one dies.
+// `train` numbers its workers (--worker-id 0..n-1); the host launcher (`worker --processes N`)
+// lets the learner assign ids, so launchers on several hosts never collide.
 class LocalWorkers {
  public:
-  LocalWorkers(std::string connect, int n, std::vector<std::string> extra_args = {})
-      : connect_(std::move(connect)), extra_args_(std::move(extra_args)) {
+  LocalWorkers(std::string connect, int n, std::vector<std::string> extra_args = {}, bool numbered = true,
+               std::string who = "train")
+      : connect_(std::move(connect)), extra_args_(std::move(extra_args)), numbered_(numbered), who_(std::move(who)) {
     for (int i = 0; i < n; ++i) Start(i);
   }
   ~LocalWorkers() { StopAll(); }
@@ -87,11 +90,42 @@ class LocalWorkers {
       if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
         pid = -1;
         if (restart) {
-          spdlog::warn("train: worker {} exited (status {}), restarting", id, status);
+          spdlog::warn("{}: worker {} exited (status {}), restarting", who_, id, status);
           ++restarts_;
           Start(id);
         }
       }
+    }
+  }
+  // Host launcher: reaps exited workers; restarts one that died (a signal, or an exit code other
+  // than 0 = stopped by the learner and 1 = the learner gone or refusing), and keeps the others
+  // down. Returns how many are still running; `failed` becomes true once one exited with 1.
+  int ReapHost(bool& failed) {
+    int running = 0;
+    for (auto& [id, pid] : pids_) {
+      int status = 0;
+      if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
+        pid = -1;
+        const bool exited = WIFEXITED(status);
+        const int code = exited ? WEXITSTATUS(status) : -1;
+        if (exited && (code == 0 || code == 1)) {
+          failed = failed || code == 1;
+          spdlog::info("{}: worker process {} exited with {}", who_, id, code);
+        } else {
+          spdlog::warn("{}: worker process {} died ({}), restarting", who_, id,
+                       exited ? "exit " + std::to_string(code) : std::string("signal ") + std::to_string(WTERMSIG(status)));
+          ++restarts_;
+          Start(id);
+        }
+      }
+      running += pid > 0;
+    }
+    return running;
+  }
+  // Sends `sig` to every running worker.
+  void SignalAll(int sig) {
+    for (const auto& [id, pid] : pids_) {
+      if (pid > 0) ::kill(pid, sig);
     }
   }
   // Waits for every worker to exit (they stop on the learner's broadcast), then kills leftovers.
@@ -121,7 +155,11 @@ class LocalWorkers {
     const pid_t pid = ::fork();
     if (pid == 0) {
       const std::string wid = std::to_string(id);
-      std::vector<const char*> argv = {"macmappo", "worker", "--connect", connect_.c_str(), "--worker-id", wid.c_str()};
+      std::vector<const char*> argv = {"macmappo", "worker", "--connect", connect_.c_str()};
+      if (numbered_) {
+        argv.push_back("--worker-id");
+        argv.push_back(wid.c_str());
+      }
       for (const std::string& a : extra_args_) argv.push_back(a.c_str());
       argv.push_back(nullptr);
       execv(exe.c_str(), const_cast<char* const*>(argv.data()));
@@ -133,6 +171,8 @@ class LocalWorkers {
 
   std::string connect_;
   std::vector<std::string> extra_args_;
+  bool numbered_ = true;
+  std::string who_;
   std::map<int, pid_t> pids_;
   int restarts_ = 0;
 };
@@ -242,6 +282,40 @@ int RunTrain(const TrainFlags& f) {
     spdlog::info("train: done; {} worker restarts; run dir {}", workers->restarts(), rc.server.run_dir);
   }
   return rc_code;
+}
+
+// `macmappo worker --processes N`: this host's share of workers, N processes (0: one per core)
+// with the same flags and one CURVE identity. Restarts one that dies (counted), leaves down those
+// the learner stopped or that gave up on it, and on SIGINT / SIGTERM stops them all (each sends
+// its goodbye) before it exits. Exit code 0 when every worker stopped cleanly, else 1.
+int RunHostLauncher(const actor::WorkerProcessConfig& wc, int processes, const std::pair<std::string, std::string>& curve) {
+  const int n = processes > 0 ? processes : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::string> args = {
+      "--connect-deadline", std::to_string(wc.connect_deadline_s), "--learner-timeout", std::to_string(wc.learner_timeout_s),
+      "--flush-transitions", std::to_string(wc.flush_transitions), "--flush-ms", std::to_string(wc.flush_ms),
+      "--max-pending-transitions", std::to_string(wc.max_pending_transitions), "--send-hwm",
+      std::to_string(wc.transport.send_hwm)};
+  if (!curve.first.empty()) {
+    for (const std::string& a : {std::string("--curve-secret"), curve.first, std::string("--curve-server"), curve.second}) {
+      args.push_back(a);
+    }
+  }
+  spdlog::info("worker launcher: {} worker processes -> {}{}", n, wc.connect,
+               curve.first.empty() ? "" : " (CURVE key " + curve.first + ")");
+  InstallSignalHandlers();
+  LocalWorkers workers(wc.connect, n, args, false, "worker launcher");
+  bool failed = false;
+  while (!g_stop.load()) {
+    if (workers.ReapHost(failed) == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the reaping period
+  }
+  if (g_stop.load()) {
+    spdlog::info("worker launcher: stopping {} worker processes", n);
+    workers.SignalAll(SIGTERM);
+  }
+  workers.StopAll();
+  spdlog::info("worker launcher: done; {} worker restarts", workers.restarts());
+  return failed ? 1 : 0;
 }
 
 struct LearnerFlags {
@@ -596,15 +670,29 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   worker->add_option("--flush-ms", wf->flush_ms, "... or this long after the first pending episode [ms]")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));
+  auto processes = std::make_shared<int>(-1);
+  worker->add_option("--processes", *processes,
+                     "Host launcher: run N worker processes with these flags (0: one per core), restart one "
+                     "that dies, stop all on SIGINT/SIGTERM (default: this process is the one worker)")
+      ->check(CLI::Range(0, 4096));
   auto wsec = std::make_shared<std::pair<std::string, std::string>>();  // key file, learner's .pub
   worker->add_option("--curve-secret", wsec->first, "This worker's CURVE key file (macmappo keygen)")
       ->envname("MACMAPPO_CURVE_SECRET");
   worker->add_option("--curve-server", wsec->second, "The learner's CURVE public key file (.pub)")
       ->envname("MACMAPPO_CURVE_SERVER");
-  worker->callback([wf, wsec, &exit_code] {
+  worker->callback([wf, wsec, processes, &exit_code] {
     if (wsec->first.empty() != wsec->second.empty()) {
       throw std::invalid_argument("--curve-secret and --curve-server go together (this worker's key file, and "
                                   "the learner's .pub file)");
+    }
+    if (*processes >= 0) {
+      if (wf->worker_id >= 0) {
+        throw std::invalid_argument("--worker-id names one worker; with --processes the learner assigns each its id");
+      }
+      common::DeriveEndpoints(wf->connect);  // a bad address fails here, not in every child
+      if (!wsec->first.empty()) common::ReadCurveSecretFile(wsec->first);
+      exit_code = RunHostLauncher(*wf, *processes, *wsec);
+      return;
     }
     if (!wsec->first.empty()) {
       const common::CurveKeyPair k = common::ReadCurveSecretFile(wsec->first);

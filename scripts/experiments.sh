@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reruns the experiments behind docs/results.md and regenerates its tables and plots.
 #   bash scripts/experiments.sh [--seeds N] [--only NAME[,NAME...]] [--runs DIR] [--report-only]
-#                               [--workers W] [--scale F]
+#                               [--reuse-old] [--history] [--workers W] [--scale F]
 # Each experiment is a config x budget; each seed trains with `macmappo train` into
 # DIR/NAME/seed_S (skipped when that run already finished: rerunning resumes the sweep), then
 # `macmappo eval --episodes 100` (deterministic) writes DIR/NAME/seed_S/eval.json. A finished
@@ -17,6 +17,7 @@ only=""
 runs=runs/experiments
 report_only=0
 reuse_old=0
+history=0
 workers="$(nproc)"
 scale=1
 while [ $# -gt 0 ]; do
@@ -26,9 +27,10 @@ while [ $# -gt 0 ]; do
     --runs) runs="$2"; shift 2 ;;
     --report-only) report_only=1; shift ;;
     --reuse-old) reuse_old=1; shift ;;
+    --history) history=1; shift ;;
     --workers) workers="$2"; shift 2 ;;
     --scale) scale="$2"; shift 2 ;;
-    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --reuse-old, --workers W, --scale F)" >&2; exit 2 ;;
+    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --reuse-old, --history, --workers W, --scale F)" >&2; exit 2 ;;
   esac
 done
 bin="${MACMAPPO_BIN:-build/bin/macmappo}"  # MACMAPPO_BIN: a copy, so rebuilding does not disturb a sweep
@@ -36,8 +38,32 @@ bin="${MACMAPPO_BIN:-build/bin/macmappo}"  # MACMAPPO_BIN: a copy, so rebuilding
 bin_sha="$(sha256sum "$bin" | cut -d' ' -f1)"
 
 # name | config | env-step budget | extra overrides
+# The experiments of docs/results.md: every shipped config in both modes (simple_spread with the
+# fine evaluation grid the steps-to-0.7 figure needs: 100 deterministic episodes every 1,000
+# training episodes) and the constrained simple_spread macro runs.
 EXPERIMENTS=(
-  "spread_macro|configs/simple_spread_macro.conf|2000000|"
+  "spread_macro|configs/simple_spread_macro.conf|2000000|eval_every_episodes=1000 eval_episodes=100"
+  "spread_primitive|configs/simple_spread_primitive.conf|2000000|eval_every_episodes=1000 eval_episodes=100"
+  "simple_macro|configs/simple_macro.conf|2000000|"
+  "simple_primitive|configs/simple_primitive.conf|2000000|"
+  "reference_macro|configs/simple_reference_macro.conf|2000000|"
+  "reference_primitive|configs/simple_reference_primitive.conf|2000000|"
+  "speaker_listener_macro|configs/simple_speaker_listener_macro.conf|2000000|"
+  "speaker_listener_primitive|configs/simple_speaker_listener_primitive.conf|2000000|"
+  # PPO-Lagrangian on simple_spread macro: the target limit, and the limit with headroom and
+  # the PID multiplier (session 10)
+  "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
+  "spread_macro_cost0.4_pid|configs/simple_spread_macro.conf|2000000|cost_limit=0.4 lagrange_kp=1 lagrange_kd=1"
+  "push_macro|configs/simple_push_macro.conf|2000000|"
+  "push_primitive|configs/simple_push_primitive.conf|2000000|"
+  "adversary_macro|configs/simple_adversary_macro.conf|2000000|"
+  "adversary_primitive|configs/simple_adversary_primitive.conf|2000000|"
+  "tag_macro|configs/simple_tag_macro.conf|2000000|"
+  "tag_primitive|configs/simple_tag_primitive.conf|2000000|"
+)
+# Variants of earlier sessions (docs/results_history.md tells what each showed): run only with
+# --history; their rows then join the report.
+HISTORY=(
   "spread_primitive|configs/simple_spread_primitive.conf|2000000|"
   "simple_macro|configs/simple_macro.conf|2000000|"
   "simple_primitive|configs/simple_primitive.conf|2000000|"
@@ -95,6 +121,7 @@ EXPERIMENTS=(
   "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=2 pd_kd=1"
 )
 
+[ "$history" -eq 1 ] && EXPERIMENTS+=("${HISTORY[@]}")
 if [ "$report_only" -eq 0 ]; then
   for e in "${EXPERIMENTS[@]}"; do
     IFS='|' read -r name config budget extra <<< "$e"
@@ -124,15 +151,11 @@ fi
 # plots first (the report lists them): task | experiments | metrics
 PLOTS=(
   "spread|spread_macro spread_primitive|eval_team_return team_return macro_actions_per_episode"
-  "reference|reference_macro reference_primitive reference_macro_m10kd1 reference_macro_g0.99 reference_primitive_g0.99|eval_team_return team_return macro_actions_per_episode"
+  "reference|reference_macro reference_primitive|eval_team_return team_return macro_actions_per_episode"
+  "speaker_listener|speaker_listener_macro speaker_listener_primitive|eval_return train_return"
   "simple|simple_macro simple_primitive|eval_return train_return"
-  "spread_cost|spread_macro spread_macro_cost0.5 spread_macro_gain4_cost0.5|eval_team_return collisions"
-  "spread_lagrange|spread_macro_cost0.5 spread_macro_gain4_cost0.5|lagrange_multiplier episode_cost"
-  "spread_avoid|spread_macro_g0.99 spread_macro_plain_g0.99 spread_macro_g0.99_cost0.5 spread_macro_plain_g0.99_cost0.5|eval_team_return collisions"
-  "spread_gamma|spread_macro spread_primitive spread_macro_g0.99 spread_primitive_g0.99|eval_team_return team_return"
-  "spread_batch|spread_macro spread_primitive spread_macro_b9600 spread_primitive_b3200|eval_team_return team_return"
-  "spread_fine_eval|spread_macro_eval1000 spread_macro_kd1_eval1000 spread_primitive_eval1000|eval_team_return"
-  "spread_kd|spread_macro spread_macro_kd1 spread_primitive|eval_team_return team_return collisions"
+  "spread_cost|spread_macro spread_macro_cost0.5 spread_macro_cost0.4_pid|eval_team_return collisions"
+  "spread_lagrange|spread_macro_cost0.5 spread_macro_cost0.4_pid|lagrange_multiplier episode_cost"
 )
 for p in "${PLOTS[@]}"; do
   IFS='|' read -r task names metrics <<< "$p"

@@ -103,6 +103,10 @@ class ChildProcess {
   void Signal(int sig) {
     if (pid_ > 0) ::kill(-pid_, sig);
   }
+  // Sends `sig` to the child alone (not its process group).
+  void SignalLeader(int sig) {
+    if (pid_ > 0) ::kill(pid_, sig);
+  }
   // Sends `sig` and waits (bounded) for the exit.
   void Kill(int sig) {
     Signal(sig);

@@ -496,6 +496,48 @@ TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
 }
 
 
+// The host launcher: one command starts this host's share of workers, restarts one that is
+// killed (and counts it), and on SIGTERM stops them all cleanly before it exits.
+TEST(RuntimeTest, AHostLauncherRunsItsWorkersRestartsOneKilledAndStopsThemOnSigterm) {
+  const fs::path run = TempDir("launcher_run");
+  PipedChild learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
+                     " --expected-workers 2 updates=100000 batch_size=1000 num_envs=4 ppo_epochs=1 "
+                     "eval_every_episodes=0 env_steps=0");
+  const std::string addr = learner.BoundAddress();
+  ASSERT_FALSE(addr.empty()) << learner.log();
+  PipedChild launcher(kCli + " worker --connect " + addr + " --processes 2");
+  ASSERT_TRUE(launcher.ReadUntil("worker launcher: 2 worker processes -> " + addr)) << launcher.log();
+  ASSERT_TRUE(learner.ReadUntil("update 2 |")) << learner.log();
+  // SIGKILL the oldest worker process of the launcher: it is restarted and joins again
+  ASSERT_TRUE(Sh("pkill -KILL -o -P " + std::to_string(launcher.pid()) + " macmappo")) << launcher.log();
+  ASSERT_TRUE(launcher.ReadUntil("restarting")) << launcher.log();
+  ASSERT_TRUE(learner.ReadUntil(" joined (")) << learner.log();
+  ASSERT_TRUE(learner.ReadUntil("update ")) << learner.log();
+  // SIGTERM to the launcher alone: it stops both workers, which say goodbye, and exits 0
+  launcher.SignalLeader(SIGTERM);
+  EXPECT_EQ(launcher.Finish(), 0) << launcher.log();
+  EXPECT_NE(launcher.log().find("worker launcher: done; 1 worker restarts"), std::string::npos) << launcher.log();
+  learner.Signal(SIGINT);
+  EXPECT_EQ(learner.Finish(), 0) << learner.log();
+  std::ifstream a(run / "accounting.json");
+  const json acc = json::parse(a);
+  int clean = 0;
+  for (const auto& [id, w] : acc.at("workers").items()) clean += id != "-1" && w.at("clean_exit").get<bool>();
+  EXPECT_EQ(clean, 2) << "the two running at the stop said goodbye: " << acc.dump(1);
+  ExpectNothingLost(acc);
+  fs::remove_all(run);
+}
+
+// A bad launcher invocation is refused before any worker starts.
+TEST(RuntimeTest, AHostLauncherRefusesAWorkerIdAndABadAddress) {
+  const auto with_id = testing::RunCli("worker --connect tcp://127.0.0.1:5555 --processes 2 --worker-id 3");
+  EXPECT_EQ(with_id.exit_code, 2) << with_id.output;
+  EXPECT_NE(with_id.output.find("with --processes the learner assigns each its id"), std::string::npos) << with_id.output;
+  const auto bad = testing::RunCli("worker --connect udp://x:1 --processes 2");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("unknown scheme"), std::string::npos) << bad.output;
+}
+
 // Network namespaces: one "host" for the learner and one per worker, each worker joined to the
 // learner by its own veth link (10.213.<k+1>.1 learner side, .2 worker side).
 class NetLab {
