@@ -1,7 +1,17 @@
 # macmappo::common — what actor and learner both need. No LibTorch in this target.
 find_package(cppzmq REQUIRED)
 
+# this build's identity (common/build_info.h), regenerated at every build; the file changes, and
+# so recompiles, only when the commit or the wire schema does
+set(MACMAPPO_BUILD_INFO ${CMAKE_CURRENT_BINARY_DIR}/build_info.cc)
+add_custom_target(macmappo_build_info
+  COMMAND ${CMAKE_COMMAND} -DSRC_DIR=${CMAKE_CURRENT_SOURCE_DIR}/.. -DOUT=${MACMAPPO_BUILD_INFO}
+          -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/../cmake/build_info.cmake
+  BYPRODUCTS ${MACMAPPO_BUILD_INFO}
+  COMMENT "build identity")
+
 macmappo_add_library(common
+  ${MACMAPPO_BUILD_INFO}
   check.cc
   codec.cc
   curve.cc
@@ -14,6 +24,7 @@ macmappo_add_library(common
   weights_blob.cc
 )
 target_link_libraries(macmappo_common PUBLIC macmappo::proto PRIVATE cppzmq)
+add_dependencies(macmappo_common macmappo_build_info)
 
 # macmappo::common_nets — the LibTorch networks (actor inference in workers, training in the
 # learner). Only targets that need LibTorch link it.

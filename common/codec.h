@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/kv.h"
+#include "common/build_info.h"
 #include "common/task_spec.h"
 #include "common/transition.h"
 
@@ -17,8 +18,6 @@ namespace macmappo::common {
 // Version of the message schema; a message with another version is rejected.
 inline constexpr uint32_t kSchemaVersion = 2;
 
-// Build identifier sent in hellos.
-inline constexpr const char* kBuildVersion = "macmappo-0.1.0";
 
 // --- worker -> learner (PUSH) ---
 
@@ -75,7 +74,7 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
 // --- request / reply (REQ -> REP) ---
 
 struct ConfigRequestMessage {
-  std::string build_version = kBuildVersion;
+  std::string build_version = BuildVersion();
   int32_t requested_worker_id = -1;
 };
 
@@ -92,7 +91,7 @@ struct ConfigReplyMessage {
 
 struct HelloMessage {
   int32_t worker_id = 0;
-  std::string build_version = kBuildVersion;
+  std::string build_version = BuildVersion();
   std::string scenario;
   KeyValues params;
   TaskSpec spec;

@@ -229,8 +229,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
     if (req.config) {
       common::ConfigReplyMessage r;
-      if (req.config->build_version != common::kBuildVersion) {
-        r.reason = "build " + req.config->build_version + " != learner build " + common::kBuildVersion;
+      if (req.config->build_version != common::BuildVersion()) {
+        r.reason = "this worker's build (" + req.config->build_version + ") is not the learner's (" +
+                   common::BuildVersion() + "): run the same build on both sides";
       } else {
         r.accepted = true;
         r.worker_id = req.config->requested_worker_id >= 0 ? req.config->requested_worker_id : next_worker_id;

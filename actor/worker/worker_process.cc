@@ -229,7 +229,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
                    need_register ? "the learner restarted" : "no word from the learner");
       const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                             std::chrono::duration<double>(cfg.connect_deadline_s));
-      const auto c2 = AskLearner(transport, common::EncodeConfigRequest({common::kBuildVersion, wc.worker_id}), until, stop);
+      const auto c2 = AskLearner(transport, common::EncodeConfigRequest({common::BuildVersion(), wc.worker_id}), until, stop);
       const auto h2 = c2 && c2->config && c2->config->accepted
                           ? AskLearner(transport, common::EncodeHello(hello), until, stop)
                           : std::nullopt;

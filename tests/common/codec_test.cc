@@ -233,7 +233,7 @@ TEST(CodecTest, ControlMessagesRoundTrip) {
   ASSERT_TRUE(req.hello);
   EXPECT_EQ(DiffTaskSpecs(req.hello->spec, Spec()), "");
   EXPECT_EQ(req.hello->params.at("N"), "3");
-  ASSERT_EQ(DecodeRequest(EncodeConfigRequest({kBuildVersion, 5}), req), "");
+  ASSERT_EQ(DecodeRequest(EncodeConfigRequest({BuildVersion(), 5}), req), "");
   EXPECT_EQ(req.config->requested_worker_id, 5);
 
   ConfigReplyMessage c;

@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   hello.scenario = "simple_spread";
   hello.params = {{"N", "3"}};
   hello.spec = spec;
-  Write(root / "fuzz_request", "config", EncodeConfigRequest({kBuildVersion, 2}));
+  Write(root / "fuzz_request", "config", EncodeConfigRequest({BuildVersion(), 2}));
   Write(root / "fuzz_request", "hello", EncodeHello(hello));
 
   ConfigReplyMessage config;

@@ -217,6 +217,16 @@ TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
   ASSERT_TRUE(decoded.config);
   EXPECT_FALSE(decoded.config->accepted);
   EXPECT_NE(decoded.config->reason.find("bad request"), std::string::npos);
+  // a worker of another build is refused, and the reason names both builds
+  const std::string other = "macmappo-0.0.9 commit 0123456789ab wire 000000000000";
+  const auto refused = attacker.Request(common::EncodeConfigRequest({other, -1}), std::chrono::milliseconds(10000));
+  ASSERT_TRUE(refused.has_value());
+  common::ReplyDecoded refusal;
+  ASSERT_EQ(common::DecodeReply(*refused, refusal), "");
+  ASSERT_TRUE(refusal.config);
+  EXPECT_FALSE(refusal.config->accepted);
+  EXPECT_NE(refusal.config->reason.find(other), std::string::npos) << refusal.config->reason;
+  EXPECT_NE(refusal.config->reason.find(common::BuildVersion()), std::string::npos) << refusal.config->reason;
   // garbage, a wrong schema version and a rollout from a worker that never said hello
   common::RolloutMessage fake;
   fake.worker_id = 77;
