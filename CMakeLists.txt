@@ -34,15 +34,6 @@ add_subdirectory(actor)
 add_subdirectory(learner)
 add_subdirectory(bench)
 
-# the single CLI: git-style subcommands registered by each library
-# the composition root: the one place that sees actor and learner settings together
-macmappo_add_library(run plot_command.cc render_command.cc run_commands.cc run_config.cc)
-target_link_libraries(macmappo_run
-  PUBLIC macmappo::actor_worker macmappo::actor_overrides macmappo::learner CLI11::CLI11
-  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
-
-add_executable(macmappo macmappo_main.cc)
-macmappo_target_defaults(macmappo)
-target_link_libraries(macmappo PRIVATE macmappo::run macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)
+add_subdirectory(app)
 
 add_subdirectory(tests)

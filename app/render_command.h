@@ -3,9 +3,9 @@
 
 #include <CLI/CLI.hpp>
 
-namespace macmappo {
+namespace macmappo::app {
 
 // Adds `render` to `app`; stores its exit code in `exit_code` when it runs.
 void RegisterRenderCommand(CLI::App& app, int& exit_code);
 
-}  // namespace macmappo
+}  // namespace macmappo::app

@@ -1,4 +1,4 @@
-#include "run_config.h"
+#include "app/run_config.h"
 
 #include <fstream>
 #include <stdexcept>
@@ -7,7 +7,7 @@
 #include "actor/macro/macro_env.h"
 #include "common/policy_overrides.h"
 
-namespace macmappo {
+namespace macmappo::app {
 
 const std::vector<std::string>& RuntimeKeys() {
   static const std::vector<std::string> kKeys = {
@@ -115,9 +115,9 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
   return rc;
 }
 
-}  // namespace macmappo
+}  // namespace macmappo::app
 
-namespace macmappo {
+namespace macmappo::app {
 
 void RunConfig::SetPacing(int workers) {
   if (!pace || workers < 1) {
@@ -131,4 +131,4 @@ void RunConfig::SetPacing(int workers) {
   server.env_steps_per_version = ((share + episode - 1) / episode) * episode;
 }
 
-}  // namespace macmappo
+}  // namespace macmappo::app

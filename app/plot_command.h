@@ -3,9 +3,9 @@
 
 #include <CLI/CLI.hpp>
 
-namespace macmappo {
+namespace macmappo::app {
 
 // Adds `plot` to `app`; stores its exit code in `exit_code` when it runs.
 void RegisterPlotCommand(CLI::App& app, int& exit_code);
 
-}  // namespace macmappo
+}  // namespace macmappo::app

@@ -14,7 +14,7 @@
 #include "learner/config.h"
 #include "learner/server.h"
 
-namespace macmappo {
+namespace macmappo::app {
 
 struct RunConfig {
   std::string scenario = "simple_spread";
@@ -43,4 +43,4 @@ RunConfig ParseRunConfig(const common::KeyValues& kv);
 // The runtime keys (besides scenario, scenario parameters, macro and learner keys).
 const std::vector<std::string>& RuntimeKeys();
 
-}  // namespace macmappo
+}  // namespace macmappo::app

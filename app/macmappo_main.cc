@@ -13,9 +13,9 @@
 
 #include "actor/cli/commands.h"
 #include "bench/commands.h"
-#include "plot_command.h"
-#include "render_command.h"
-#include "run_commands.h"
+#include "app/plot_command.h"
+#include "app/render_command.h"
+#include "app/run_commands.h"
 
 int main(int argc, char** argv) {
   // glibc's defaults return freed memory to the kernel eagerly and mmap every block over 128 KiB
@@ -43,9 +43,10 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   macmappo::actor::RegisterActorCommands(app, exit_code);
   macmappo::bench::RegisterBenchCommands(app, exit_code);
-  macmappo::RegisterRunCommands(app, exit_code);
-  macmappo::RegisterPlotCommand(app, exit_code);
-  macmappo::RegisterRenderCommand(app, exit_code);
+  macmappo::app::RegisterRunCommands(app, exit_code);
+  macmappo::app::RegisterEvalCommands(app, exit_code);
+  macmappo::app::RegisterPlotCommand(app, exit_code);
+  macmappo::app::RegisterRenderCommand(app, exit_code);
 
   try {
     app.parse(argc, argv);

@@ -1,4 +1,4 @@
-#include "render_command.h"
+#include "app/render_command.h"
 
 #include <unistd.h>
 
@@ -18,9 +18,9 @@
 #include "common/nets/policy_bank.h"
 #include "learner/checkpoint.h"
 #include "learner/learner.h"
-#include "run_config.h"
+#include "app/run_config.h"
 
-namespace macmappo {
+namespace macmappo::app {
 namespace {
 
 namespace fs = std::filesystem;
@@ -274,4 +274,4 @@ void RegisterRenderCommand(CLI::App& app, int& exit_code) {
   r->callback([rf, &exit_code] { exit_code = RunRender(*rf); });
 }
 
-}  // namespace macmappo
+}  // namespace macmappo::app

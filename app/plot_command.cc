@@ -1,4 +1,4 @@
-#include "plot_command.h"
+#include "app/plot_command.h"
 
 #include <unistd.h>
 
@@ -15,9 +15,9 @@
 #include <stdexcept>
 
 #include "common/kv.h"
-#include "run_config.h"
+#include "app/run_config.h"
 
-namespace macmappo {
+namespace macmappo::app {
 namespace {
 
 namespace fs = std::filesystem;
@@ -225,4 +225,4 @@ void RegisterPlotCommand(CLI::App& app, int& exit_code) {
   plot->callback([pf, &exit_code] { exit_code = RunPlot(*pf); });
 }
 
-}  // namespace macmappo
+}  // namespace macmappo::app

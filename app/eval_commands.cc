@@ -1,0 +1,276 @@
+// `macmappo eval` and `macmappo bench pipeline`.
+#include "app/run_commands.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "actor/worker/rollout_worker.h"
+#include "app/run_common.h"
+#include "app/run_config.h"
+#include "learner/checkpoint.h"
+#include "learner/server.h"
+
+namespace macmappo::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct PipelineFlags {
+  int workers = 2;
+  double seconds = 5.0;
+  int runs = 3;
+  bool json = false;
+  std::string config;
+  std::vector<std::string> overrides;
+};
+
+double MedianOf(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  if (v.empty()) return 0.0;
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// `bench pipeline`: the in-process rollout loop (baseline), then learner + N worker processes with
+// learning off and on, each for --seconds, --runs times; medians.
+int RunPipelineBench(const PipelineFlags& f) {
+  RunConfig rc = ParseRunConfig(CollectKv(f.config, f.overrides));
+  common::SetComputeThreads(1);
+  std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s;
+  for (int r = 0; r < f.runs; ++r) {
+    // baseline: env + batched inference in this process, no transport
+    {
+      actor::WorkerConfig wc;
+      wc.num_envs = rc.server.num_envs_per_worker;
+      actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
+      std::vector<actor::FinishedEpisode> eps;
+      const auto t0 = std::chrono::steady_clock::now();
+      double el = 0.0;
+      int64_t steps = 0;
+      while (el < f.seconds) {
+        eps.clear();
+        steps += w.Step(eps);
+        el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      }
+      base.push_back(static_cast<double>(steps) / el);
+      spdlog::info("bench pipeline: run {}/{}, baseline: {:.0f} env steps/s", r + 1, f.runs, base.back());
+    }
+    for (bool learning : {false, true}) {
+      RunConfig c = rc;
+      const fs::path dir = fs::temp_directory_path() / ("macmappo_pipeline_" + std::to_string(::getpid()));
+      fs::remove_all(dir);
+      c.server.run_dir = dir.string();
+      c.server.bind = "tcp://127.0.0.1:0";
+      std::string bound;
+      c.server.on_bound = [&](const std::string& b) { bound = b; };
+      c.server.learning = learning;
+      c.server.env_steps_budget = 0;
+      c.server.updates_budget = 0;
+      c.server.wall_clock_s = f.seconds + 1.5;  // workers take about a second to start
+      c.server.eval_every_episodes = 0;
+      c.server.drain_s = 2.0;
+      c.server.expected_workers = f.workers;
+      c.SetPacing(learning ? f.workers : 0);
+      std::unique_ptr<LocalWorkers> workers;
+      const auto tick = [&] {
+        if (!workers) workers = std::make_unique<LocalWorkers>(bound, f.workers);
+        workers->Reap(false);
+      };
+      learner::ServerResult res;
+      learner::RunLearnerServer(c.task, c.learner, c.server, tick, nullptr, &res);
+      workers.reset();
+      fs::remove_all(dir);
+      const double span = res.wall_s - std::max(0.0, res.first_data_s);
+      const double rate = span > 0 ? static_cast<double>(res.env_steps) / span : 0.0;
+      (learning ? on : off).push_back(rate);
+      spdlog::info("bench pipeline: run {}/{}, learning {}: {:.0f} env steps/s", r + 1, f.runs, learning ? "on" : "off", rate);
+      if (learning) {
+        share.push_back(span > 0 ? res.update_s / span : 0.0);
+        fwd.push_back(res.forward_s / std::max(1e-9, res.update_s));
+        bwd.push_back(res.backward_s / std::max(1e-9, res.update_s));
+        opt.push_back(res.optimizer_s / std::max(1e-9, res.update_s));
+        asm_s.push_back(res.assembly_s / std::max(1e-9, res.update_s));
+      }
+    }
+  }
+  nlohmann::json j;
+  j["bench"] = "pipeline";
+  j["scenario"] = rc.scenario;
+  j["mode"] = rc.macro.primitive ? "primitive" : "macro";
+  j["workers"] = f.workers;
+  j["num_envs_per_worker"] = rc.server.num_envs_per_worker;
+  j["baseline_env_steps_per_second"] = MedianOf(base);
+  j["learning_off_env_steps_per_second"] = MedianOf(off);
+  j["learning_on_env_steps_per_second"] = MedianOf(on);
+  j["transport_efficiency"] = MedianOf(off) / (f.workers * MedianOf(base));
+  j["learner_update_share_of_wall"] = MedianOf(share);
+  j["update_time_split"] = {{"forward", MedianOf(fwd)}, {"backward", MedianOf(bwd)},
+                            {"optimizer", MedianOf(opt)}, {"batch_assembly", MedianOf(asm_s)}};
+  j["runs"] = {{"baseline", base}, {"learning_off", off}, {"learning_on", on}};
+  if (f.json) {
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("bench pipeline: %s %s, %d workers: baseline %.0f env steps/s (1 process), learning off "
+                "%.0f (%.0f%% of %dx baseline), learning on %.0f; learner busy %.0f%% of wall\n",
+                rc.scenario.c_str(), j["mode"].get<std::string>().c_str(), f.workers, MedianOf(base),
+                MedianOf(off), 100.0 * j["transport_efficiency"].get<double>(), f.workers, MedianOf(on),
+                100.0 * MedianOf(share));
+  }
+  return 0;
+}
+
+struct EvalFlags {
+  std::string checkpoint;
+  int episodes = 100;
+  bool stochastic = false;
+  bool deterministic = false;
+  uint64_t seed = 2000000000ULL;
+  bool json = false;
+};
+
+std::pair<double, double> MeanStd(const std::vector<double>& v) {
+  double m = 0.0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  double s = 0.0;
+  for (double x : v) s += (x - m) * (x - m);
+  return {m, std::sqrt(s / static_cast<double>(v.size()))};
+}
+
+// `eval`: episodes with a saved policy; the scenario and settings come from the checkpoint.
+int RunEval(const EvalFlags& f) {
+  if (f.stochastic && f.deterministic) {
+    throw std::invalid_argument("--deterministic and --stochastic exclude each other");
+  }
+  const std::string ckpt = learner::ResolveCheckpoint(f.checkpoint);
+  const auto [task, lcfg] = learner::ReadCheckpointSetup(ckpt);
+  RunConfig rc = ParseRunConfig(learner::ReadCheckpointRunConfig(ckpt));
+  learner::LearnerConfig quiet = lcfg;
+  learner::Learner l(task, quiet);
+  l.LoadFrom(ckpt);
+  actor::WorkerConfig wc;
+  wc.num_envs = 1;
+  actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
+  w.LoadWeights(l.ExportWeights());
+  std::vector<actor::FinishedEpisode> eps;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  for (int e = 0; e < f.episodes; ++e) {
+    w.Evaluate(1, f.seed + static_cast<uint64_t>(e), eps, !f.stochastic);
+    if (tty) std::fprintf(stderr, "\reval: %d/%d episodes", e + 1, f.episodes);
+    else if ((e + 1) % 10 == 0 || e + 1 == f.episodes) spdlog::info("eval: {}/{} episodes", e + 1, f.episodes);
+  }
+  if (tty) std::fprintf(stderr, "\n");
+  std::vector<double> ret, train_ret, team, cost, coll, len, macros;
+  // per team (good / adversary): the mean over its agents of the upstream rewards
+  std::map<std::string, std::vector<double>> by_team;
+  for (const auto& ep : eps) {
+    const auto& s = ep.stats;
+    std::map<std::string, std::pair<double, int>> sums;
+    for (size_t i = 0; i < s.env_returns.size(); ++i) {
+      auto& [sum, count] = sums[task.agents[i].team];
+      sum += s.env_returns[i];
+      ++count;
+    }
+    for (const auto& [name, sc] : sums) by_team[name].push_back(sc.first / sc.second);
+    double r = 0, tr = 0, c = 0, m = 0;
+    for (size_t i = 0; i < s.returns.size(); ++i) {
+      r += s.env_returns[i];
+      tr += s.returns[i];
+      c += s.costs[i];
+      m += s.macro_actions[i];
+    }
+    const double n = static_cast<double>(s.returns.size());
+    ret.push_back(r / n);
+    train_ret.push_back(tr / n);
+    team.push_back(s.team_return);
+    cost.push_back(c / n);
+    coll.push_back(static_cast<double>(s.collisions));
+    len.push_back(s.length);
+    macros.push_back(m);
+  }
+  nlohmann::json j;
+  j["checkpoint"] = ckpt;
+  j["scenario"] = rc.scenario;
+  j["mode"] = rc.macro.primitive ? "primitive" : "macro";
+  j["deterministic"] = !f.stochastic;
+  j["episodes"] = f.episodes;
+  j["seed"] = f.seed;
+  j["policy_version"] = l.counters().version;
+  j["env_steps_trained"] = l.counters().env_steps;
+  const auto put = [&](const char* name, const std::vector<double>& v) {
+    const auto [m, sd] = MeanStd(v);
+    j[std::string(name) + "_mean"] = m;
+    j[std::string(name) + "_std"] = sd;
+  };
+  put("return", ret);             // upstream per-agent rewards, mean over agents
+  put("train_return", train_ret); // what the macro layer trained on (collisions moved to cost)
+  put("team_return", team);
+  put("cost", cost);
+  put("collisions", coll);
+  put("length", len);
+  put("macro_actions", macros);
+  for (const auto& [name, v] : by_team) {
+    const auto [m, sd] = MeanStd(v);
+    j["team_returns"][name] = {{"mean", m}, {"std", sd}};
+  }
+  if (f.json) {
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("eval %s (%s, %s, %d episodes, version %lld):\n", ckpt.c_str(), rc.scenario.c_str(),
+                f.stochastic ? "stochastic" : "deterministic", f.episodes,
+                static_cast<long long>(l.counters().version));
+    for (const char* k : {"return", "train_return", "team_return", "cost", "collisions", "length", "macro_actions"}) {
+      std::printf("  %-14s %10.4f +- %.4f\n", k, j[std::string(k) + "_mean"].get<double>(),
+                  j[std::string(k) + "_std"].get<double>());
+    }
+    for (const auto& [name, v] : j["team_returns"].items()) {
+      std::printf("  return of team %-8s %.4f +- %.4f\n", name.c_str(), v["mean"].get<double>(), v["std"].get<double>());
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+void RegisterEvalCommands(CLI::App& app, int& exit_code) {
+  // eval
+  auto ef = std::make_shared<EvalFlags>();
+  CLI::App* eval = app.add_subcommand("eval", "Evaluate a saved policy (checkpoint or run directory)");
+  eval->add_option("--checkpoint", ef->checkpoint, "Checkpoint directory, or a run directory (its newest)")
+      ->required();
+  eval->add_option("--episodes", ef->episodes, "Episodes")->capture_default_str()->check(CLI::Range(1, 10000000));
+  eval->add_flag("--deterministic", ef->deterministic, "Means / argmax (the default)");
+  eval->add_flag("--stochastic", ef->stochastic, "Sample actions");
+  eval->add_option("--seed", ef->seed, "First evaluation seed (episode e uses seed + e; disjoint from training)")
+      ->capture_default_str();
+  eval->add_flag("--json", ef->json, "Print one JSON object");
+  eval->callback([ef, &exit_code] { exit_code = RunEval(*ef); });
+
+  // bench pipeline (joins the `bench` command the bench library registered)
+  if (CLI::App* bench = app.get_subcommand("bench")) {
+    auto pf = std::make_shared<PipelineFlags>();
+    CLI::App* p = bench->add_subcommand(
+        "pipeline", "Env steps/s consumed by the learner from N worker processes, learning off and on");
+    p->add_option("--workers", pf->workers, "Worker processes")->capture_default_str()->check(CLI::Range(1, 256));
+    p->add_option("--seconds", pf->seconds, "Measuring time per phase and run [s]")
+        ->capture_default_str()
+        ->check(CLI::Range(0.5, 3600.0));
+    p->add_option("--runs", pf->runs, "Runs; medians are reported")->capture_default_str()->check(CLI::Range(1, 100));
+    p->add_option("--config", pf->config, "key=value config file");
+    p->add_flag("--json", pf->json, "Print one JSON object");
+    p->add_option("overrides", pf->overrides, "key=value settings (as for train)");
+    p->callback([pf, &exit_code] { exit_code = RunPipelineBench(*pf); });
+  }
+}
+
+}  // namespace macmappo::app
