@@ -3,6 +3,7 @@ macmappo_add_library(actor_cli
   commands.cc
   mpe_check.cc
   rollout.cc
+  scripted_policy.cc
 )
 macmappo_add_library(actor_overrides overrides.cc)
 target_link_libraries(macmappo_actor_overrides PUBLIC macmappo::actor_env macmappo::actor_macro)

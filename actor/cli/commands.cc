@@ -30,7 +30,11 @@ void RegisterActorCommands(CLI::App& app, int& exit_code) {
   rollout->add_option("--mode", ro->mode, "macro or primitive")
       ->capture_default_str()
       ->check(CLI::IsMember({"macro", "primitive"}));
-  rollout->add_option("--policy", ro->policy, "Policy: random")->capture_default_str();
+  rollout->add_option("--policy", ro->policy,
+                      "Policy: random (uniform over the heads), or scripted (reads the true state; simple, "
+                      "simple_spread, simple_reference, simple_speaker_listener; macro mode)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"random", "scripted"}));
   rollout->add_option("--controller", ro->controller,
                       "Low-level controller (default: axis_alternating)")
       ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous"}));

@@ -2,21 +2,22 @@
 
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
 #include "actor/cli/overrides.h"
+#include "actor/cli/scripted_policy.h"
 #include "actor/macro/macro_env.h"
 
 namespace macmappo::actor {
 
 int RunRollout(const RolloutFlags& f) {
   // configuration from flags and key=value overrides
-  if (f.policy != "random") {
-    throw std::invalid_argument("--policy " + f.policy +
-                                ": not supported yet (allowed: random)");
+  if (f.policy != "random" && f.policy != "scripted") {
+    throw std::invalid_argument("--policy " + f.policy + ": unknown (allowed: random, scripted)");
   }
   common::KeyValues kv;
   common::ParseKeyValues(f.overrides, kv);
@@ -31,6 +32,8 @@ int RunRollout(const RolloutFlags& f) {
   }
   macro::MacroEnv env(f.scenario, cfg.params, cfg.macro, f.seed);
   std::mt19937_64 rng(f.seed ^ 0x9e3779b97f4a7c15ULL);
+  std::optional<ScriptedPolicy> scripted;
+  if (f.policy == "scripted") scripted.emplace(env);
 
   // primitive steps and macro-transitions as JSON lines
   env.set_step_observer([&](const macro::StepRecord& s) {
@@ -46,8 +49,11 @@ int RunRollout(const RolloutFlags& f) {
   });
   common::TransitionBatch batch;
   int done = 0;
+  double sum_return = 0.0, sum_team = 0.0, sum_collisions = 0.0, sum_macros = 0.0;
   while (done < f.episodes) {
-    for (int i : env.deciding()) env.SetAction(i, macro::RandomAction(env.task().agents[i], rng));
+    for (int i : env.deciding()) {
+      env.SetAction(i, scripted ? scripted->Act(env, i) : macro::RandomAction(env.task().agents[i], rng));
+    }
     batch.Clear();
     const macro::AdvanceResult r = env.Advance(batch);
     if (dump.is_open()) {
@@ -84,9 +90,17 @@ int RunRollout(const RolloutFlags& f) {
                   "cost %.2f, collisions %lld, macro-actions %d\n",
                   static_cast<long long>(ep.episode_id), ep.length, ret / n, ep.team_return,
                   cost / n, static_cast<long long>(ep.collisions), macros);
+      sum_return += ret / n;
+      sum_team += ep.team_return;
+      sum_collisions += static_cast<double>(ep.collisions);
+      sum_macros += macros;
       ++done;
     }
   }
+  // the means over every episode, for anchors and scripts
+  std::printf("mean over %d episodes: return %.4f (mean over agents), team return %.4f, collisions %.4f, "
+              "macro-actions %.2f\n",
+              done, sum_return / done, sum_team / done, sum_collisions / done, sum_macros / done);
   if (dump.is_open()) {
     dump.flush();
     if (!dump) throw std::runtime_error("--dump " + f.dump + ": write failed");

@@ -77,3 +77,56 @@ TEST(BenchMacroCommandTest, ReportsBothSidesInOneRun) {
 
 }  // namespace
 }  // namespace macmappo
+
+namespace macmappo {
+namespace {
+
+// The last step's env reward of every agent in every episode of a `rollout --dump` file.
+std::vector<std::vector<double>> FinalRewards(const fs::path& file, int last_t) {
+  std::vector<std::vector<double>> out;
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    const json j = json::parse(line);
+    if (j["type"] == "step" && j["t"] == last_t) out.push_back(j["env_rewards"].get<std::vector<double>>());
+  }
+  return out;
+}
+
+// The scripted anchor policy gets every agent to its goal: in simple, simple_reference and
+// simple_speaker_listener the rewards are minus (squared) distances to the goals, so at the last
+// step of every episode each agent's reward is ~0; in simple_spread the agents cover the landmarks
+// (the last step's reward, minus the summed landmark distances, is near 0 on average, where a
+// random policy is near -2 per agent).
+TEST(RolloutCommandTest, TheScriptedPolicyBringsEveryAgentToItsGoal) {
+  for (const std::string s : {"simple", "simple_reference", "simple_speaker_listener", "simple_spread"}) {
+    const fs::path file = fs::temp_directory_path() / ("scripted_" + s + std::to_string(::getpid()) + ".jsonl");
+    const auto r = RunCli("rollout --scenario " + s + " --mode macro --controller pd_continuous --policy scripted "
+                          "--episodes 20 --seed 3 --dump " + file.string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("mean over 20 episodes: return "), std::string::npos) << r.output;
+    const std::vector<std::vector<double>> last = FinalRewards(file, 24);
+    fs::remove(file);
+    ASSERT_EQ(last.size(), 20u) << s;
+    double mean = 0.0;
+    for (const std::vector<double>& ep : last) {
+      for (double v : ep) {
+        mean += v / static_cast<double>(ep.size() * last.size());
+        if (s != "simple_spread") {
+          EXPECT_GT(v, -0.01) << s << ": an agent ended away from its goal";
+        }
+      }
+    }
+    EXPECT_GT(mean, -0.1) << s;
+  }
+  // no script for a competitive scenario, nor in primitive mode: refused with what is allowed
+  auto r = RunCli("rollout --scenario simple_tag --mode macro --policy scripted");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("no script for simple_tag (allowed: simple, simple_spread"), std::string::npos) << r.output;
+  r = RunCli("rollout --scenario simple --mode primitive --policy scripted");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("allowed: --mode macro"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace macmappo
