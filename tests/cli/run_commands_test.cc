@@ -28,7 +28,7 @@ TEST(TrainCommandTest, EveryShippedConfigValidates) {
     const std::string mode = name.substr(name.rfind('_') + 1);
     EXPECT_NE(r.output.find("mode=" + mode), std::string::npos) << e.path();
   }
-  EXPECT_EQ(n, 18) << "one macro and one primitive config per scenario";
+  EXPECT_EQ(n, 24) << "one macro and one primitive config per scenario, and per long-horizon task (issue 22)";
 }
 
 TEST(TrainCommandTest, DefaultsTrainMacroMappoOnSimpleSpread) {
