@@ -96,6 +96,7 @@ pb::EndReason ToProto(EndReason r) {
     case EndReason::kReached: return pb::END_REASON_REACHED;
     case EndReason::kTimedOut: return pb::END_REASON_TIMED_OUT;
     case EndReason::kEpisodeEnd: return pb::END_REASON_EPISODE_END;
+    case EndReason::kEvent: return pb::END_REASON_EVENT;
     case EndReason::kUnspecified: break;
   }
   return pb::END_REASON_UNSPECIFIED;
@@ -403,6 +404,7 @@ std::string DecodeWorkerMessage(std::string_view bytes, const TaskSpec* spec,
         case pb::END_REASON_REACHED: t.reason = EndReason::kReached; break;
         case pb::END_REASON_TIMED_OUT: t.reason = EndReason::kTimedOut; break;
         case pb::END_REASON_EPISODE_END: t.reason = EndReason::kEpisodeEnd; break;
+        case pb::END_REASON_EVENT: t.reason = EndReason::kEvent; break;
         default: return "transition end reason unspecified";
       }
       if (t.duration < 1) return "transition duration < 1";

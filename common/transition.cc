@@ -10,6 +10,8 @@ const char* EndReasonName(EndReason r) {
       return "timed_out";
     case EndReason::kEpisodeEnd:
       return "episode_end";
+    case EndReason::kEvent:
+      return "event";
     case EndReason::kUnspecified:
       break;
   }

@@ -14,9 +14,10 @@ enum class EndReason : uint8_t {
   kReached = 1,     // within reach_tolerance of its waypoint
   kTimedOut = 2,    // ran max_macro_steps (or a comm-only hold / primitive step ran out)
   kEpisodeEnd = 3,  // unfinished when the episode ended: the terminal flush
+  kEvent = 4,       // an event ended it (end_on_comm_change, end_on_teammate_waypoint)
 };
 
-// Name used in dumps and logs: "reached", "timed_out", "episode_end".
+// Name used in dumps and logs: "reached", "timed_out", "episode_end", "event".
 const char* EndReasonName(EndReason r);
 
 // Agent `agent`'s macro-action that started at primitive step `start_t` of its episode and lasted

@@ -142,7 +142,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
                "clip_fraction,explained_variance,actor_grad_norm,critic_grad_norm,lr,batch_transitions,"
                "batch_env_steps,update_s,wall_s,episode_cost,lagrange_multiplier,cost_value_loss,epochs,"
-               "entropy_coef,eval_env_steps\n";
+               "entropy_coef,eval_env_steps,macro_duration_mean\n";
   }
 
   EventWriter events(sc.run_dir);
@@ -184,7 +184,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   make_weights();
 
   // episode statistics since the last update
-  std::vector<double> ep_returns, ep_team, ep_costs, ep_collisions, ep_macros, ep_lengths;
+  std::vector<double> ep_returns, ep_team, ep_costs, ep_collisions, ep_macros, ep_lengths, ep_durations;
   // evaluation: the env steps each round's weights were trained on, and the episodes of the newest
   // round so far (a round's episodes may arrive over several updates; each logs the mean of all)
   std::map<uint32_t, int64_t> eval_round_env_steps;
@@ -351,6 +351,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       for (int k : s.macro_actions) macros += k;
       ep_macros.push_back(macros);
       ep_lengths.push_back(s.length);
+      // every agent's macro-actions tile the episode: their mean duration is length x agents / count
+      if (macros > 0) ep_durations.push_back(static_cast<double>(s.length) * static_cast<double>(s.macro_actions.size()) / macros);
     }
   };
 
@@ -452,7 +454,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             << Fmt(update_s) << ',' << Fmt(t) << ',' << Fmt(st.episode_cost) << ','
             << Fmt(st.lagrange_multiplier) << ',' << Fmt(st.cost_value_loss) << ',' << st.epochs << ','
             << Fmt(st.entropy_coef) << ','
-            << (last_eval_env_steps >= 0 ? std::to_string(last_eval_env_steps) : std::string()) << '\n';
+            << (last_eval_env_steps >= 0 ? std::to_string(last_eval_env_steps) : std::string()) << ','
+            << Fmt(Mean(ep_durations)) << '\n';
     metrics.flush();
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;
@@ -464,6 +467,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     scalar("train/cost", Mean(ep_costs));
     scalar("train/collisions", Mean(ep_collisions));
     scalar("train/macro_actions_per_episode", Mean(ep_macros));
+    scalar("train/macro_duration_mean", Mean(ep_durations));
     scalar("train/episode_length", Mean(ep_lengths));
     // an evaluation result once per arrival, at the env steps its weights were trained on
     if (eval_fresh && last_eval_env_steps >= 0) {
@@ -492,6 +496,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     ep_collisions.clear();
     ep_macros.clear();
     ep_lengths.clear();
+    ep_durations.clear();
     if (learner.counters().updates % config.checkpoint_every == 0) {
       WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
     }

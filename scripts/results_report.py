@@ -26,6 +26,25 @@ ANCHORS = {
 }
 
 
+# the project's own anchors (scripts/anchors.sh): a uniformly random primitive policy and the
+# scripted policy, per task; a run's task is its scenario with its episode length (and N)
+ANCHORS_FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "data", "anchors.json")
+TASK_OF = {("simple", "25", None): "simple", ("simple_spread", "25", "3"): "spread",
+           ("simple_reference", "25", None): "reference", ("simple_speaker_listener", "25", None): "speaker_listener",
+           ("simple_spread", "100", "3"): "spread_100", ("simple_spread", "50", "6"): "spread_n6_50",
+           ("simple_reference", "100", None): "reference_100"}
+
+
+def load_task_anchors():
+    return json.load(open(ANCHORS_FILE)) if os.path.exists(ANCHORS_FILE) else {}
+
+
+def task_of(kv):
+    scenario = kv.get("scenario", "?")
+    n = kv.get("N") if scenario == "simple_spread" else None
+    return TASK_OF.get((scenario, kv.get("max_cycles", "25"), n))
+
+
 def mean_std(xs):
     if not xs:
         return float("nan"), float("nan")
@@ -116,6 +135,7 @@ def main():
     summary_path = sys.argv[4] if len(sys.argv) > 4 else None
     summary = []
     rows = []
+    task_anchors = load_task_anchors()
     configs = {}
     for exp_dir in sorted(glob.glob(os.path.join(runs, "*"))):
         if not os.path.isdir(exp_dir):
@@ -156,7 +176,7 @@ def main():
             "rate": mean_std([float(s["last"]["env_steps"]) / max(1e-9, float(s["last"]["wall_s"])) for s in seeds])[0],
             "teams": {t: mean_std([s["eval"]["team_returns"][t]["mean"] for s in seeds if t in s["eval"].get("team_returns", {})])[0]
                       for t in seeds[0]["eval"].get("team_returns", {})},
-            "score": None, "reach07": None, "reach07_train": None, "cost_limit": kv.get("cost_limit", "none"),
+            "score": None, "scripted_score": None, "reach07": None, "reach07_train": None, "cost_limit": kv.get("cost_limit", "none") if kv.get("cost_limit", "none") in ("none", "off") else "%g" % float(kv["cost_limit"]),
             "lagrange": mean_std([float(s["last"].get("lagrange_multiplier") or 0) for s in seeds])[0],
             # the controller's avoidance (runs from before it existed: off), and its derivative
             # gain where it is not the default 1
@@ -168,6 +188,11 @@ def main():
             "batch": kv.get("batch_size", "3200") if int(kv.get("batch_size_end", "0")) == 0 else
                      "%s->%s" % (kv.get("batch_size"), kv.get("batch_size_end")),
         }
+        task = task_of(kv)
+        if task and task in task_anchors:
+            t = task_anchors[task]
+            tm = mean_std([s["eval"][t["metric"] + "_mean"] for s in seeds])[0]
+            row["scripted_score"] = (tm - t["random"]) / (t["scripted"] - t["random"])
         if anchor:
             row["score"] = normalize(m, anchor)
             reach = [first_reach(os.path.join(s["dir"], "metrics.csv"), anchor["curve"], anchor, 0.7) for s in seeds]
@@ -204,16 +229,36 @@ def main():
         "--mode primitive`) as \"random R\". Adversarial scenarios train one policy per team at once; their "
         "return per team is the mean over the team's agents (upstream rewards).",
         "",
-        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 (eval) | steps to 0.7 (train) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "The column \"scripted-normalized\" uses the project's own anchors instead (`docs/data/anchors.json`, "
+        "`bash scripts/anchors.sh`): (R - R_random) / (R_scripted - R_random), R_random a uniformly random "
+        "primitive policy and R_scripted the scripted policy that reads the true state (`macmappo rollout "
+        "--policy scripted`), 2,000 episodes each, with the metric of the task (simple_spread: team return; else "
+        "the mean return over agents).",
+        "",
+        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | scripted-normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 (eval) | steps to 0.7 (train) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     randoms = {}
     for r in rows:
         teams = ", ".join("%s %.2f" % (t, v) for t, v in sorted(r["teams"].items())) if len(r["teams"]) > 1 else ""
-        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %.2f | %.1f | %.0f | %s | %s |" % (
+        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %s | %.2f | %.1f | %.0f | %s | %s |" % (
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
-            "%.3f" % r["score"] if r["score"] is not None else "random R %.2f" % randoms.setdefault(r["scenario"], random_return(r["scenario"])), teams, r["collisions"], r["macro"], r["rate"],
+            "%.3f" % r["score"] if r["score"] is not None else "random R %.2f" % randoms.setdefault(r["scenario"], random_return(r["scenario"])),
+            "%.3f" % r["scripted_score"] if r["scripted_score"] is not None else "", teams, r["collisions"], r["macro"], r["rate"],
             fmt_reach(r["reach07"]), fmt_reach(r["reach07_train"])))
+    if task_anchors:
+        lines += ["", "## Anchors of every task (`docs/data/anchors.json`)", "",
+                  "Computed in the project, 2,000 episodes each from seed 12345 (`bash scripts/anchors.sh`): a "
+                  "uniformly random primitive policy, and the scripted policy with the true state driven through "
+                  "macro-actions by the pd_continuous controller at its defaults. For the 25-step tasks issue 8's anchors "
+                  "(upstream Python MPE) stand beside them.", "",
+                  "| task | metric | random | scripted | issue 8 random | issue 8 oracle |", "|---|---|---|---|---|---|"]
+        issue8 = {"spread": ANCHORS["simple_spread"], "simple": ANCHORS["simple"]}
+        for name, t in task_anchors.items():
+            i8 = issue8.get(name)
+            lines.append("| %s%s | %s | %.2f | %.2f | %s | %s |" % (
+                name, " (%s)" % t["overrides"] if t["overrides"] else "", t["metric"], t["random"], t["scripted"],
+                "%.2f" % i8["random"] if i8 else "", "%.2f" % i8["oracle"] if i8 else ""))
     # PPO-Lagrangian: reward / cost trade-off of simple_spread macro over cost limits
     trade = [r for r in rows if r["scenario"] == "simple_spread" and r["mode"] == "macro" and r["score"] is not None
              and r["name"].startswith("spread_macro") and "eval1000" not in r["name"]]

@@ -51,7 +51,8 @@ const std::vector<std::string>& MacroKeys() {
       "mode",          "controller",      "waypoint_mapping", "waypoint_scale", "waypoint_radius",
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
       "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd",
-      "avoid_radius",  "avoid_gain",      "observe_waypoints", "observe_time"};
+      "avoid_radius",  "avoid_gain",      "observe_waypoints", "observe_time", "end_on_comm_change",
+      "end_on_teammate_waypoint"};
   return kKeys;
 }
 
@@ -80,7 +81,9 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"avoid_radius", num(c.avoid_radius)},
           {"avoid_gain", num(c.avoid_gain)},
           {"observe_waypoints", ObserveExtraName(c.observe_waypoints)},
-          {"observe_time", ObserveExtraName(c.observe_time)}};
+          {"observe_time", ObserveExtraName(c.observe_time)},
+          {"end_on_comm_change", b(c.end_on_comm_change)},
+          {"end_on_teammate_waypoint", num(c.end_on_teammate_waypoint)}};
 }
 
 double MacroConfig::EffectiveAxisTolerance() const {
@@ -103,6 +106,13 @@ void MacroConfig::Validate() const {
   if (avoid_radius > 0.0 && (controller != ControllerKind::kPdContinuous || primitive)) {
     bad("avoid_radius > 0 steers the pd_continuous controller (needs controller=pd_continuous and "
         "mode=macro; allowed otherwise: avoid_radius=0)");
+  }
+  if (!(end_on_teammate_waypoint >= 0.0 && std::isfinite(end_on_teammate_waypoint))) {
+    bad("end_on_teammate_waypoint must be >= 0 (0: off)");
+  }
+  if ((end_on_comm_change || end_on_teammate_waypoint > 0.0) && primitive) {
+    bad("end_on_comm_change and end_on_teammate_waypoint end macro-actions early; primitive actions last one "
+        "step (allowed with mode=primitive: end_on_comm_change=false, end_on_teammate_waypoint=0)");
   }
   if (observe_waypoints != ObserveExtra::kOff && primitive) {
     bad(std::string("observe_waypoints=") + ObserveExtraName(observe_waypoints) +
@@ -163,6 +173,10 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
       c.observe_waypoints = ParseObserveExtra(k, v);
     } else if (k == "observe_time") {
       c.observe_time = ParseObserveExtra(k, v);
+    } else if (k == "end_on_comm_change") {
+      c.end_on_comm_change = ParseBool(k, v);
+    } else if (k == "end_on_teammate_waypoint") {
+      c.end_on_teammate_waypoint = ParseDouble(k, v, 0.0, 1e6);
     } else {
       used = false;
     }

@@ -57,6 +57,15 @@ struct MacroConfig {
   //   while that agent decides. observe_time: [steps left in the episode / max_cycles].
   ObserveExtra observe_waypoints = ObserveExtra::kOff;
   ObserveExtra observe_time = ObserveExtra::kOff;
+  // Event-driven termination (macro only; the MacDec-POMDP termination condition, Amato et al.
+  // 2019): a moving agent's macro-action also ends (reason "event") at the first step after
+  //   end_on_comm_change: another agent's comm state (what this agent hears) changed since the
+  //     macro-action started;
+  //   end_on_teammate_waypoint > 0: a teammate's waypoint moved more than this [world units] from
+  //     where it was when the macro-action started (a teammate that re-plans far away).
+  // The discount follows the realized length as always (gamma^tau).
+  bool end_on_comm_change = false;
+  double end_on_teammate_waypoint = 0.0;  // [world units], >= 0; 0: off
 
   // Throws std::invalid_argument naming the first bad field and what is allowed.
   void Validate() const;

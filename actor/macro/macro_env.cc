@@ -45,6 +45,8 @@ struct MacroEnv::AgentMacro {
   int symbol = 0;            // comm symbol held for the macro-action
   std::vector<float> action; // raw policy output
   std::vector<float> start_obs, start_state;
+  std::vector<double> start_heard;     // end_on_comm_change: every agent's comm state at the start
+  std::vector<Vec2> start_waypoints;   // end_on_teammate_waypoint: the teammates' waypoints then
   float log_prob = 0.0f;
   int64_t policy_version = 0;
   int start_t = 0, steps = 0, seq = 0;
@@ -388,6 +390,30 @@ void MacroEnv::Emit(int i, EndReason reason, bool terminated, bool truncated,
   m.has_action = false;
 }
 
+bool MacroEnv::EventEnds(int i) const {
+  const AgentMacro& m = agents_[i];
+  // a comm it hears (any other agent's comm state) changed
+  if (config_.end_on_comm_change) {
+    const std::vector<double>& comm = env_.state().comm;
+    const size_t dim = comm.size() / agents_.size();
+    for (size_t j = 0; j < agents_.size(); ++j) {
+      if (static_cast<int>(j) == i) continue;
+      for (size_t d = 0; d < dim; ++d) {
+        if (comm[j * dim + d] != m.start_heard[j * dim + d]) return true;
+      }
+    }
+  }
+  // a moving teammate's waypoint moved more than the threshold
+  if (config_.end_on_teammate_waypoint > 0.0) {
+    for (size_t j = 0; j < agents_.size(); ++j) {
+      const AgentMacro& o = agents_[j];
+      if (static_cast<int>(j) == i || !o.moves || team_of_[j] != team_of_[i]) continue;
+      if (env::Dist(o.target, m.start_waypoints[j]) > config_.end_on_teammate_waypoint) return true;
+    }
+  }
+  return false;
+}
+
 AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
   const int n = static_cast<int>(agents_.size());
   AdvanceResult result;
@@ -407,6 +433,16 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
     m.steps = 0;
     m.gamma_pow = 1.0;
     m.reward = m.reward_u = m.cost = m.cost_u = 0.0;
+  }
+  // event-driven termination: what the new macro-actions started with (after every decision of
+  // this point, so a teammate's new waypoint counts as the start, not as a change)
+  if (config_.end_on_comm_change || config_.end_on_teammate_waypoint > 0.0) {
+    for (int i : deciding_) {
+      AgentMacro& m = agents_[i];
+      m.start_heard = env_.state().comm;
+      m.start_waypoints.resize(static_cast<size_t>(n));
+      for (int j = 0; j < n; ++j) m.start_waypoints[static_cast<size_t>(j)] = agents_[j].target;
+    }
   }
   deciding_.clear();
 
@@ -449,6 +485,9 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
         } else if (m.steps >= limit) {
           m.ended = true;
           m.reason = EndReason::kTimedOut;
+        } else if (!config_.primitive && m.moves && EventEnds(i)) {
+          m.ended = true;
+          m.reason = EndReason::kEvent;
         }
         if (m.ended) ++ended_now;
       }

@@ -126,6 +126,9 @@ class MacroEnv {
   // Writes agent `i`'s extras that go where `who` says at `out`; returns the end.
   float* WriteExtras(int i, ObserveExtra who, float* out) const;
   void ApplyPrimitive(int agent);
+  // Whether an event ends agent `agent`'s running macro-action now (end_on_comm_change,
+  // end_on_teammate_waypoint; macro_config.h).
+  bool EventEnds(int agent) const;
   void StepRewards();
   void Emit(int agent, common::EndReason reason, bool terminated, bool truncated,
             common::TransitionBatch& out);

@@ -94,8 +94,21 @@ void ExpectCompleteRun(const fs::path& run, int n_workers, int updates) {
   std::string header;
   std::getline(m, header);
   for (const char* col : {"update", "env_steps", "episodes", "train_return", "eval_return", "cost",
-                          "macro_actions_per_episode", "env_steps_per_second", "policy_lag_mean"}) {
+                          "macro_actions_per_episode", "env_steps_per_second", "policy_lag_mean",
+                          "macro_duration_mean"}) {
     EXPECT_NE(header.find(col), std::string::npos) << col;
+  }
+  // the realized mean macro-action duration: between one step and the 25-step episode, and with
+  // N=3 agents never below length x agents / the most macro-actions of an update's episodes
+  const std::vector<std::string> durations = MetricsColumn(run, "macro_duration_mean"),
+                                 macros = MetricsColumn(run, "macro_actions_per_episode");
+  ASSERT_EQ(durations.size(), macros.size());
+  for (size_t i = 0; i < durations.size(); ++i) {
+    const double d = std::stod(durations[i]);
+    EXPECT_GE(d, 1.0) << "row " << i;
+    EXPECT_LE(d, 25.0) << "row " << i;
+    // Jensen: the mean of 75 / m over episodes is at least 75 / (the mean of m)
+    EXPECT_GE(d, 75.0 / std::stod(macros[i]) - 1e-6) << "row " << i;
   }
   const std::vector<std::string> evals = MetricsColumn(run, "eval_return");
   EXPECT_EQ(static_cast<int>(evals.size()), updates);

@@ -86,6 +86,10 @@ MacroConfig ConfigFor(const std::string& mode) {
   if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
   if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
   if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
+  if (mode == "events") {  // event-driven termination on both conditions
+    c.end_on_comm_change = true;
+    c.end_on_teammate_waypoint = 0.2;
+  }
   c.gamma = 0.97;
   return c;
 }
@@ -154,7 +158,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras", "events"}) {
       cases.push_back({s, m});
     }
   }
@@ -289,6 +293,94 @@ void AdvanceStayAndCross(MacroEnv& e, common::TransitionBatch& out) {
   e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
   e.SetAction(2, std::vector<float>{0.8f, -0.8f});
   e.Advance(out);
+}
+
+// end_on_teammate_waypoint: on CraftedSpread agent 0 reaches its own position after one step and
+// re-plans 1.6 away; the crossing agents 1 and 2 (teammates, in the middle of 10-step
+// macro-actions) end at the next step with reason "event", their durations following what they
+// ran. Without the key they run on; a re-plan within the threshold ends nothing.
+TEST(MacroEnvTest, ATeammatesFarReplanEndsTheOthersMacroActionsWhenAsked) {
+  for (const double threshold : {0.0, 0.5, 2.0}) {
+    MacroConfig c;
+    c.max_macro_steps = 10;
+    c.end_on_teammate_waypoint = threshold;
+    MacroEnv e = CraftedSpread(false, c);
+    common::TransitionBatch out;
+    AdvanceStayAndCross(e, out);
+    ASSERT_EQ(out.size(), 1u);
+    ASSERT_EQ(out[0].agent, 0);
+    // agent 0 re-plans from (0, 0) to (0.8, 0.8) + ... : 1.13 away from its old waypoint
+    e.SetAction(0, std::vector<float>{0.8f, 0.8f});
+    out.Clear();
+    e.Advance(out);
+    ASSERT_GE(out.size(), 1u);
+    SCOPED_TRACE("threshold " + std::to_string(threshold));
+    if (threshold == 0.5) {
+      ASSERT_EQ(out.size(), 2u) << "both crossing agents end, agent 0 runs on";
+      for (const auto& t : out) {
+        EXPECT_NE(t.agent, 0);
+        EXPECT_EQ(t.reason, EndReason::kEvent);
+        EXPECT_EQ(t.start_t, 0);
+        EXPECT_EQ(t.duration, 2) << "one step before the re-plan, one after";
+        EXPECT_DOUBLE_EQ(t.gamma_pow, std::pow(c.gamma, 2));
+      }
+    } else {
+      for (const auto& t : out) EXPECT_NE(t.reason, EndReason::kEvent) << "agent " << t.agent;
+    }
+  }
+}
+
+// end_on_comm_change: the listener of simple_speaker_listener, on a long macro-action, ends with
+// reason "event" when what it hears changes: the speaker's first word (silence -> symbol 0), and
+// later its switch to symbol 2; a speaker that repeats its symbol ends nothing. Without the key
+// the listener runs on through all of it.
+TEST(MacroEnvTest, AHeardCommChangeEndsTheListenersMacroActionWhenAsked) {
+  for (const bool on : {false, true}) {
+    SCOPED_TRACE(on ? "end_on_comm_change" : "off");
+    MacroConfig c;
+    c.max_macro_steps = 12;
+    c.comm_hold_steps = 3;
+    c.end_on_comm_change = on;
+    MacroEnv e("simple_speaker_listener", Params("simple_speaker_listener"), c, 2);
+    ASSERT_EQ(e.deciding(), (std::vector<int>{0, 1}));
+    const env::Vec2 pos = e.env().state().pos[1];
+    const std::vector<float> corner = {pos.x > 0 ? -1.0f : 1.0f, pos.y > 0 ? -1.0f : 1.0f};  // far away
+    common::TransitionBatch out;
+    const auto listener = [&]() { return std::find_if(out.begin(), out.end(), [](const MacroTransition& t) { return t.agent == 1; }); };
+    // the speaker says symbol 0 (c = -1) for 3 steps; the listener heads for the far corner
+    e.SetAction(0, std::vector<float>{-1.0f});
+    e.SetAction(1, corner);
+    e.Advance(out);
+    if (on) {
+      // its first word is news: the listener ends after step 1 and re-plans
+      ASSERT_NE(listener(), out.end());
+      EXPECT_EQ(listener()->reason, EndReason::kEvent);
+      EXPECT_EQ(listener()->duration, 1);
+      e.SetAction(1, corner);
+      out.Clear();
+      e.Advance(out);
+    }
+    ASSERT_EQ(e.deciding(), std::vector<int>{0}) << "the speaker's hold ended after step 3";
+    EXPECT_EQ(listener(), out.end());
+    // the same symbol again: nothing the listener hears changes
+    e.SetAction(0, std::vector<float>{-1.0f});
+    out.Clear();
+    e.Advance(out);
+    ASSERT_EQ(e.deciding(), std::vector<int>{0}) << "the speaker's second hold ended after step 6";
+    EXPECT_EQ(listener(), out.end());
+    // symbol 2 (c = 1): the comm state changes at step 7
+    e.SetAction(0, std::vector<float>{1.0f});
+    out.Clear();
+    e.Advance(out);
+    if (on) {
+      ASSERT_NE(listener(), out.end());
+      EXPECT_EQ(listener()->reason, EndReason::kEvent);
+      EXPECT_EQ(listener()->start_t, 1);
+      EXPECT_EQ(listener()->duration, 6);
+    } else {
+      EXPECT_EQ(listener(), out.end()) << "the listener runs on";
+    }
+  }
 }
 
 TEST(MacroEnvTest, AsyncAgentsEndAtDifferentStepsOnACraftedState) {
