@@ -20,6 +20,8 @@ while [ $# -gt 0 ]; do
 done
 bin="${MACMAPPO_BIN:-build/bin/macmappo}"
 bash scripts/experiments.sh --only spread_macro,spread_primitive --runs "$runs" --workers "$workers"
-"$bin" plot "$runs"/spread_macro/seed_* "$runs"/spread_primitive/seed_* --metric eval_team_return --x env_steps \
+dirs=()
+for d in "$runs"/spread_macro/seed_* "$runs"/spread_primitive/seed_*; do [ -d "$d" ] && dirs+=("$d"); done
+"$bin" plot "${dirs[@]}" --metric eval_team_return --x env_steps \
   --title "simple_spread N=3: macro vs primitive, shipped configs, 3 seeds" --out docs/img/spread_macro_vs_primitive.png
 "$bin" render --checkpoint "$runs/spread_macro/seed_1" --frame 12 --out docs/img/spread_macro_frame.png
