@@ -64,27 +64,11 @@ EXPERIMENTS=(
 # Variants of earlier sessions (docs/results_history.md tells what each showed): run only with
 # --history; their rows then join the report.
 HISTORY=(
-  "spread_primitive|configs/simple_spread_primitive.conf|2000000|"
-  "simple_macro|configs/simple_macro.conf|2000000|"
-  "simple_primitive|configs/simple_primitive.conf|2000000|"
-  "reference_macro|configs/simple_reference_macro.conf|2000000|"
-  "reference_primitive|configs/simple_reference_primitive.conf|2000000|"
-  "speaker_listener_macro|configs/simple_speaker_listener_macro.conf|2000000|"
-  "speaker_listener_primitive|configs/simple_speaker_listener_primitive.conf|2000000|"
-  "push_macro|configs/simple_push_macro.conf|2000000|"
-  "push_primitive|configs/simple_push_primitive.conf|2000000|"
-  "adversary_macro|configs/simple_adversary_macro.conf|2000000|"
-  "adversary_primitive|configs/simple_adversary_primitive.conf|2000000|"
-  "tag_macro|configs/simple_tag_macro.conf|2000000|"
-  "tag_primitive|configs/simple_tag_primitive.conf|2000000|"
   # PPO-Lagrangian on simple_spread macro: the target limit, and with a stronger avoidance push
-  "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
   "spread_macro_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|avoid_gain=4 cost_limit=0.5"
   # ... and the reward / cost trade-off over limits
   "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
   "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
-  # the limit with headroom and the PID multiplier (session 10: under 0.5 over 1,000 episodes)
-  "spread_macro_cost0.4_pid|configs/simple_spread_macro.conf|2000000|cost_limit=0.4 lagrange_kp=1 lagrange_kd=1"
   # simple_reference macro with macro-actions of at most 10 steps and the PD gain 1 (sessions 3-8)
   "reference_macro_m10kd1|configs/simple_reference_macro.conf|2000000|max_macro_steps=10 pd_kd=1"
   # simple_spread macro with the PD controller's default derivative gain 1 (sessions 7-8, before
@@ -93,10 +77,8 @@ HISTORY=(
   "spread_macro_kd1_eval1000|configs/simple_spread_macro.conf|2000000|pd_kd=1 eval_every_episodes=1000 eval_episodes=100"
   "spread_macro_kd1_cost0.5|configs/simple_spread_macro.conf|2000000|pd_kd=1 cost_limit=0.5"
   "spread_macro_kd1_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|pd_kd=1 avoid_gain=4 cost_limit=0.5"
-  # simple_spread, the shipped configs with a finer evaluation grid for the steps to 0.7 (100
-  # deterministic episodes every 1,000 training episodes, ~25k env steps)
-  "spread_macro_eval1000|configs/simple_spread_macro.conf|2000000|eval_every_episodes=1000 eval_episodes=100"
-  "spread_primitive_eval1000|configs/simple_spread_primitive.conf|2000000|eval_every_episodes=1000 eval_episodes=100"
+  # (the shipped spread configs with the finer evaluation grid are the default spread_macro /
+  # spread_primitive now; session 9 kept them as spread_*_eval1000)
   # simple_spread with the constant batches of session 6 (macro 9600 env steps per update,
   # primitive the reference's 3200), before the growing macro batch and the primitive 1600
   "spread_macro_b9600|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 pd_kd=1"

@@ -125,6 +125,16 @@ ByHand HandGae(Learner& l, bool bootstrap_last) {
   return h;
 }
 
+// `x` standardized as the learner does it: (x - mean) / (std + 1e-5), torch's std (n - 1).
+std::vector<double> Standardized(std::vector<double> x) {
+  double mean = 0.0, ss = 0.0;
+  for (double v : x) mean += v / static_cast<double>(x.size());
+  for (double v : x) ss += (v - mean) * (v - mean);
+  const double sd = std::sqrt(ss / static_cast<double>(x.size() - 1));
+  for (double& v : x) v = (v - mean) / (sd + 1e-5);
+  return x;
+}
+
 // Catches: a constant gamma instead of each macro-action's gamma^tau, V(s') from the wrong row
 // (the transition's own state, or another transition's next state), values used without
 // ValueNorm's de-normalization, a truncated episode treated as terminated, and returns or
@@ -208,16 +218,12 @@ TEST(LearnerWiringTest, ThePolicyAdvantageIsTheRolesStandardizedAdvantage) {
   const ByHand h = HandGae(l, true);
   UpdateRecord rec;
   l.Update(&rec);
-  const double a[4] = {h.adv[0][0], h.adv[0][1], h.adv[1][0], h.adv[1][1]};
-  const double mean = (a[0] + a[1] + a[2] + a[3]) / 4.0;
-  double ss = 0.0;
-  for (double x : a) ss += (x - mean) * (x - mean);
-  const double sd = std::sqrt(ss / 3.0);  // torch's std: n - 1
+  // the hand-computed advantages in the batch's transition order
   const std::vector<common::MacroTransition> ep = Episode(false);
-  for (size_t j = 0; j < 4; ++j) {
-    const double expected = (h.adv[ep[j].agent][ep[j].seq] - mean) / (sd + 1e-5);
-    EXPECT_NEAR(rec.rows[0][j].policy_advantage, expected, kTol) << j;
-  }
+  std::vector<double> a;
+  for (const common::MacroTransition& t : ep) a.push_back(h.adv[t.agent][t.seq]);
+  const std::vector<double> expected = Standardized(a);
+  for (size_t j = 0; j < 4; ++j) EXPECT_NEAR(rec.rows[0][j].policy_advantage, expected[j], kTol) << j;
 }
 
 // PPO-Lagrangian: A and A_c are each standardized, then combined as (A - lambda A_c) / (1 + lambda)
@@ -240,12 +246,7 @@ TEST(LearnerWiringTest, TheConstrainedAdvantageIsTheDocumentedCombinationOfStand
   const auto standardized = [&](auto get) {
     std::vector<double> x;
     for (const UpdateRecord::Row& r : rec.rows[0]) x.push_back(get(r));
-    double mean = 0.0, ss = 0.0;
-    for (double v : x) mean += v / 4.0;
-    for (double v : x) ss += (v - mean) * (v - mean);
-    const double sd = std::sqrt(ss / 3.0);
-    for (double& v : x) v = (v - mean) / (sd + 1e-5);
-    return x;
+    return Standardized(x);
   };
   const std::vector<double> za = standardized([](const UpdateRecord::Row& r) { return r.advantage; });
   const std::vector<double> zc = standardized([](const UpdateRecord::Row& r) { return r.cost_advantage; });
