@@ -92,6 +92,8 @@ std::vector<float> ScriptedPolicy::Act(const macro::MacroEnv& env, int agent) {
       }
       a.push_back(static_cast<float>(std::clamp(ax, -1.0, 1.0)));
       a.push_back(static_cast<float>(std::clamp(ay, -1.0, 1.0)));
+    } else if (h.meaning == "duration") {
+      a.push_back(1.0f);  // commit to the longest macro-action: reaching the landmark ends it sooner
     } else if (h.meaning == "comm") {
       // say the index of this agent's goal landmark: the middle of symbol k's interval of [-1, 1]
       const int n = env.task().num_agents();

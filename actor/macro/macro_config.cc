@@ -52,7 +52,7 @@ const std::vector<std::string>& MacroKeys() {
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
       "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd",
       "avoid_radius",  "avoid_gain",      "observe_waypoints", "observe_time", "end_on_comm_change",
-      "end_on_teammate_waypoint"};
+      "end_on_teammate_waypoint", "learned_duration"};
   return kKeys;
 }
 
@@ -83,7 +83,8 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"observe_waypoints", ObserveExtraName(c.observe_waypoints)},
           {"observe_time", ObserveExtraName(c.observe_time)},
           {"end_on_comm_change", b(c.end_on_comm_change)},
-          {"end_on_teammate_waypoint", num(c.end_on_teammate_waypoint)}};
+          {"end_on_teammate_waypoint", num(c.end_on_teammate_waypoint)},
+          {"learned_duration", b(c.learned_duration)}};
 }
 
 double MacroConfig::EffectiveAxisTolerance() const {
@@ -113,6 +114,10 @@ void MacroConfig::Validate() const {
   if ((end_on_comm_change || end_on_teammate_waypoint > 0.0) && primitive) {
     bad("end_on_comm_change and end_on_teammate_waypoint end macro-actions early; primitive actions last one "
         "step (allowed with mode=primitive: end_on_comm_change=false, end_on_teammate_waypoint=0)");
+  }
+  if (learned_duration && primitive) {
+    bad("learned_duration chooses how long a macro-action commits; primitive actions last one step (allowed "
+        "with mode=primitive: learned_duration=false)");
   }
   if (observe_waypoints != ObserveExtra::kOff && primitive) {
     bad(std::string("observe_waypoints=") + ObserveExtraName(observe_waypoints) +
@@ -177,6 +182,8 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
       c.end_on_comm_change = ParseBool(k, v);
     } else if (k == "end_on_teammate_waypoint") {
       c.end_on_teammate_waypoint = ParseDouble(k, v, 0.0, 1e6);
+    } else if (k == "learned_duration") {
+      c.learned_duration = ParseBool(k, v);
     } else {
       used = false;
     }

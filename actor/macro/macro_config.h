@@ -66,6 +66,11 @@ struct MacroConfig {
   // The discount follows the realized length as always (gamma^tau).
   bool end_on_comm_change = false;
   double end_on_teammate_waypoint = 0.0;  // [world units], >= 0; 0: off
+  // Learned duration (macro only): every moving agent gets a "duration" head d in [-1, 1] after
+  // its waypoint, and its macro-action's step cap becomes 1 + round((d + 1) / 2 (max_macro_steps
+  // - 1)) instead of max_macro_steps: the policy chooses how long to commit (reaching the waypoint
+  // or an event still ends it sooner); gamma^tau follows the realized length.
+  bool learned_duration = false;
 
   // Throws std::invalid_argument naming the first bad field and what is allowed.
   void Validate() const;

@@ -43,6 +43,7 @@ struct MacroEnv::AgentMacro {
   EndReason reason = EndReason::kUnspecified;
   Vec2 target;               // waypoint [world units]
   int symbol = 0;            // comm symbol held for the macro-action
+  int cap = 0;               // learned_duration: this macro-action's step cap
   std::vector<float> action; // raw policy output
   std::vector<float> start_obs, start_state;
   std::vector<double> start_heard;     // end_on_comm_change: every agent's comm state at the start
@@ -85,6 +86,7 @@ common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& confi
     if (!config.primitive) {
       // macro: waypoint in [-1, 1]^2 and / or one comm value in [-1, 1]
       if (a.moves) s.heads.push_back(ActionHead{HeadKind::kGaussian, 2, "waypoint"});
+      if (a.moves && config.learned_duration) s.heads.push_back(ActionHead{HeadKind::kGaussian, 1, "duration"});
       if (a.speaks) s.heads.push_back(ActionHead{HeadKind::kGaussian, 1, "comm"});
     } else if (spec.params.continuous_actions) {
       s.heads.push_back(ActionHead{HeadKind::kGaussian, a.continuous_dim, "box"});
@@ -213,9 +215,9 @@ float* MacroEnv::WriteExtras(int i, ObserveExtra who, float* out) const {
       *out++ = running ? 1.0f : 0.0f;
       *out++ = running ? static_cast<float>(o.target.x - s.pos[i].x) : 0.0f;
       *out++ = running ? static_cast<float>(o.target.y - s.pos[i].y) : 0.0f;
-      *out++ = running ? static_cast<float>(config_.max_macro_steps - o.steps) /
-                             static_cast<float>(config_.max_macro_steps)
-                       : 0.0f;
+      // steps left of its cap (its learned one with learned_duration), over max_macro_steps
+      const int cap = config_.learned_duration ? o.cap : config_.max_macro_steps;
+      *out++ = running ? static_cast<float>(cap - o.steps) / static_cast<float>(config_.max_macro_steps) : 0.0f;
     }
   }
   if (config_.observe_time == who) {
@@ -273,6 +275,10 @@ void MacroEnv::SetAction(int agent, std::span<const float> action, float log_pro
       } else {
         m.target = Vec2{pos.x + config_.waypoint_radius * ax, pos.y + config_.waypoint_radius * ay};
       }
+    } else if (h.meaning == "duration") {
+      // cap = 1 + round((d + 1) / 2 (max_macro_steps - 1)), in [1, max_macro_steps]
+      const double d = std::clamp(static_cast<double>(action[k]), -1.0, 1.0);
+      m.cap = 1 + static_cast<int>(std::lround((d + 1.0) / 2.0 * (config_.max_macro_steps - 1)));
     } else if (h.meaning == "comm") {
       // k = min(floor((c + 1) / 2 * dim_c), dim_c - 1)
       const double c = std::clamp(static_cast<double>(action[k]), -1.0, 1.0);
@@ -477,7 +483,9 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
     for (int i = 0; i < n; ++i) {
       AgentMacro& m = agents_[i];
       if (!m.ended) {
-        const int limit = config_.primitive ? 1 : (m.moves ? config_.max_macro_steps : config_.comm_hold_steps);
+        const int limit = config_.primitive ? 1
+                          : m.moves        ? (config_.learned_duration ? m.cap : config_.max_macro_steps)
+                                           : config_.comm_hold_steps;
         if (!config_.primitive && m.moves &&
             env::Dist(env_.state().pos[i], m.target) <= config_.reach_tolerance) {
           m.ended = true;

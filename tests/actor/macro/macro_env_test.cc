@@ -86,6 +86,7 @@ MacroConfig ConfigFor(const std::string& mode) {
   if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
   if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
   if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
+  if (mode == "learned_duration") c.learned_duration = true;
   if (mode == "events") {  // event-driven termination on both conditions
     c.end_on_comm_change = true;
     c.end_on_teammate_waypoint = 0.2;
@@ -158,7 +159,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras", "events"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration"}) {
       cases.push_back({s, m});
     }
   }
@@ -380,6 +381,61 @@ TEST(MacroEnvTest, AHeardCommChangeEndsTheListenersMacroActionWhenAsked) {
     } else {
       EXPECT_EQ(listener(), out.end()) << "the listener runs on";
     }
+  }
+}
+
+// learned_duration: a "duration" head after each moving agent's waypoint sets its macro-action's
+// cap, 1 + round((d + 1) / 2 (max_macro_steps - 1)): on CraftedSpread the crossing agent 1 with
+// d = -1 stops after one step (timed_out), agent 2 with d = 0 after 1 + round(3.5) = 5 steps of
+// its long crossing, and gamma^tau follows each realized length.
+TEST(MacroEnvTest, ALearnedDurationSetsEachMacroActionsCap) {
+  MacroConfig c;
+  c.max_macro_steps = 8;
+  c.learned_duration = true;
+  MacroEnv e = CraftedSpread(false, c);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(e.task().agents[i].heads.size(), 2u);
+    EXPECT_EQ(e.task().agents[i].heads[1].meaning, "duration");
+    EXPECT_EQ(e.task().agents[i].action_dim(), 3);
+  }
+  e.SetAction(0, std::vector<float>{0.0f, 0.0f, 1.0f});    // stays: reached after one step
+  e.SetAction(1, std::vector<float>{-0.8f, 0.8f, -1.0f});  // crosses, cap 1
+  e.SetAction(2, std::vector<float>{0.8f, -0.8f, 0.0f});   // crosses, cap 5
+  common::TransitionBatch out;
+  e.Advance(out);
+  ASSERT_EQ(out.size(), 2u);
+  for (const auto& t : out) {
+    EXPECT_EQ(t.duration, 1);
+    EXPECT_EQ(t.reason, t.agent == 0 ? EndReason::kReached : EndReason::kTimedOut) << "agent " << t.agent;
+  }
+  // agents 0 and 1 go on with caps 8; agent 2 ends at its cap of 5
+  e.SetAction(0, std::vector<float>{0.0f, 0.0f, 1.0f});
+  e.SetAction(1, std::vector<float>{-0.8f, 0.8f, 1.0f});
+  for (int guard = 0; guard < 10; ++guard) {
+    out.Clear();
+    e.Advance(out);
+    const auto two = std::find_if(out.begin(), out.end(), [](const MacroTransition& t) { return t.agent == 2; });
+    if (two != out.end()) {
+      EXPECT_EQ(two->duration, 5);
+      EXPECT_EQ(two->reason, EndReason::kTimedOut);
+      EXPECT_DOUBLE_EQ(two->gamma_pow, std::pow(c.gamma, 5));
+      return;
+    }
+    for (int i : e.deciding()) e.SetAction(i, std::vector<float>{0.0f, 0.0f, 1.0f});
+  }
+  FAIL() << "agent 2's macro-action never ended";
+}
+
+// The key is refused where it cannot apply.
+TEST(MacroConfigTest, LearnedDurationNeedsMacroMode) {
+  MacroConfig c;
+  c.primitive = true;
+  c.learned_duration = true;
+  try {
+    c.Validate();
+    FAIL() << "accepted learned_duration in primitive mode";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("learned_duration=false"), std::string::npos) << e.what();
   }
 }
 
