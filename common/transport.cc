@@ -53,6 +53,10 @@ Endpoints DeriveEndpoints(const std::string& address) {
   return {};
 }
 
+bool IsAnyPortAddress(const std::string& address) {
+  return address.rfind("tcp://", 0) == 0 && address.substr(address.rfind(':') + 1) == "0";
+}
+
 bool IsLocalAddress(const std::string& address) {
   if (address.rfind("ipc://", 0) == 0 || address.rfind("inproc://", 0) == 0) return true;
   if (address.rfind("tcp://", 0) != 0) return false;
@@ -262,9 +266,7 @@ LearnerTransport::LearnerTransport(const std::string& bind_address, const Transp
 
 std::string LearnerTransport::BindAll(const std::string& bind_address, const Endpoints& ep) {
   // a fixed address: bind the three sockets where it says
-  const size_t colon = bind_address.rfind(':');
-  const bool any_port = bind_address.rfind("tcp://", 0) == 0 && bind_address.substr(colon + 1) == "0";
-  if (!any_port) {
+  if (!IsAnyPortAddress(bind_address)) {
     Bind(impl_->pull, ep.rollouts);
     Bind(impl_->pub, ep.weights);
     Bind(impl_->rep, ep.requests);
@@ -272,7 +274,7 @@ std::string LearnerTransport::BindAll(const std::string& bind_address, const End
   }
   // port 0: the kernel picks P for the rollouts socket (ZeroMQ's wildcard port), then P+1 and
   // P+2 are bound at once; when either is taken, P is given back and another one is asked for
-  const std::string host = bind_address.substr(0, colon);
+  const std::string host = bind_address.substr(0, bind_address.rfind(':'));
   constexpr int kTries = 64;
   for (int attempt = 0; attempt < kTries; ++attempt) {
     Bind(impl_->pull, host + ":*");
@@ -389,7 +391,7 @@ WorkerTransport::WorkerTransport(const std::string& connect_address, const Trans
   c.Validate();
   impl_->config = c;
   impl_->ep = DeriveEndpoints(connect_address);
-  if (connect_address.rfind("tcp://", 0) == 0 && connect_address.substr(connect_address.rfind(':') + 1) == "0") {
+  if (IsAnyPortAddress(connect_address)) {
     throw std::invalid_argument("address '" + connect_address +
                                 "': port 0 only binds (any free port); connect to the port the learner logged");
   }

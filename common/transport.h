@@ -52,6 +52,10 @@ struct Endpoints {
 // inproc://NAME). Throws std::invalid_argument naming the address and what is allowed.
 Endpoints DeriveEndpoints(const std::string& address);
 
+// True for a tcp:// address with port 0: a learner binds any free P (with P+1, P+2); a worker
+// cannot connect there.
+bool IsAnyPortAddress(const std::string& address);
+
 // True for addresses only this machine can reach: ipc://, inproc://, and tcp:// on 127.x.x.x,
 // localhost or [::1]. Anything else needs CURVE (or an explicit --insecure).
 bool IsLocalAddress(const std::string& address);
