@@ -15,4 +15,5 @@ target_link_libraries(macmappo_app
 
 add_executable(macmappo macmappo_main.cc)
 macmappo_target_defaults(macmappo)
+add_dependencies(macmappo macmappo-worker)  # `worker` and train's local workers exec it
 target_link_libraries(macmappo PRIVATE macmappo::app macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)

@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
   macmappo::app::RegisterPlotCommand(app, exit_code);
   macmappo::app::RegisterRenderCommand(app, exit_code);
 
+  macmappo::app::SetCommandLine(argc, argv);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,16 +1,20 @@
 #include "app/run_commands.h"
 
 #include <signal.h>
+#include <unistd.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <thread>
 
-#include "actor/worker/worker_process.h"
+#include "actor/worker/local_workers.h"
+#include "actor/worker/worker_command.h"
 #include "app/run_common.h"
 #include "app/run_config.h"
 #include "common/curve.h"
@@ -20,6 +24,24 @@
 
 namespace macmappo::app {
 namespace {
+
+// this process's arguments, for `worker` to hand on (SetCommandLine)
+std::vector<std::string> g_args;
+
+// Replaces this process with the worker binary, passing the arguments after `worker`; throws
+// std::runtime_error when the binary is missing or exec fails.
+[[noreturn]] void ExecWorkerBinary() {
+  const std::string exe = actor::WorkerExecutable();
+  const auto it = std::find(g_args.begin(), g_args.end(), "worker");
+  std::vector<const char*> argv = {"macmappo-worker"};
+  if (it != g_args.end()) {
+    for (auto a = it + 1; a != g_args.end(); ++a) argv.push_back(a->c_str());
+  }
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  execv(exe.c_str(), const_cast<char* const*>(argv.data()));
+  throw std::runtime_error("cannot run the worker binary " + exe + ": " + std::strerror(errno));
+}
 
 namespace fs = std::filesystem;
 
@@ -91,40 +113,6 @@ int RunTrain(const TrainFlags& f) {
   return rc_code;
 }
 
-// `macmappo worker --processes N`: this host's share of workers, N processes (0: one per core)
-// with the same flags and one CURVE identity. Restarts one that dies (counted), leaves down those
-// the learner stopped or that gave up on it, and on SIGINT / SIGTERM stops them all (each sends
-// its goodbye) before it exits. Exit code 0 when every worker stopped cleanly, else 1.
-int RunHostLauncher(const actor::WorkerProcessConfig& wc, int processes, const std::pair<std::string, std::string>& curve) {
-  const int n = processes > 0 ? processes : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::string> args = {
-      "--connect-deadline", std::to_string(wc.connect_deadline_s), "--learner-timeout", std::to_string(wc.learner_timeout_s),
-      "--flush-transitions", std::to_string(wc.flush_transitions), "--flush-ms", std::to_string(wc.flush_ms),
-      "--max-pending-transitions", std::to_string(wc.max_pending_transitions), "--send-hwm",
-      std::to_string(wc.transport.send_hwm)};
-  if (!curve.first.empty()) {
-    for (const std::string& a : {std::string("--curve-secret"), curve.first, std::string("--curve-server"), curve.second}) {
-      args.push_back(a);
-    }
-  }
-  spdlog::info("worker launcher: {} worker processes -> {}{}", n, wc.connect,
-               curve.first.empty() ? "" : " (CURVE key " + curve.first + ")");
-  InstallSignalHandlers();
-  LocalWorkers workers(wc.connect, n, args, false, "worker launcher");
-  bool failed = false;
-  while (!g_stop.load()) {
-    if (workers.ReapHost(failed) == 0) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the reaping period
-  }
-  if (g_stop.load()) {
-    spdlog::info("worker launcher: stopping {} worker processes", n);
-    workers.SignalAll(SIGTERM);
-  }
-  workers.StopAll();
-  spdlog::info("worker launcher: done; {} worker restarts", workers.restarts());
-  return failed ? 1 : 0;
-}
-
 struct LearnerFlags {
   std::string bind = "tcp://0.0.0.0:5555";
   std::string run_dir;
@@ -155,6 +143,8 @@ int RunLearner(const LearnerFlags& f) {
 }
 
 }  // namespace
+
+void SetCommandLine(int argc, char** argv) { g_args.assign(argv, argv + argc); }
 
 void RegisterRunCommands(CLI::App& app, int& exit_code) {
   // keygen
@@ -204,68 +194,18 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   learner_cmd->add_option("overrides", lf->overrides, "key=value settings (as for train)");
   learner_cmd->callback([lf, &exit_code] { exit_code = RunLearner(*lf); });
 
-  // worker
-  auto wf = std::make_shared<actor::WorkerProcessConfig>();
-  CLI::App* worker = app.add_subcommand("worker", "Run one rollout worker; it takes its settings from the learner");
-  worker->add_option("--connect", wf->connect, "The learner's address")
-      ->capture_default_str()
-      ->envname("MACMAPPO_LEARNER");
-  worker->add_option("--worker-id", wf->worker_id, "Worker id (-1: assigned by the learner)")->capture_default_str();
-  worker->add_option("--connect-deadline", wf->connect_deadline_s, "Give up after this many seconds without the learner")
-      ->capture_default_str()
-      ->check(CLI::Range(0.1, 1e6));
-  worker->add_option("--learner-timeout", wf->learner_timeout_s,
-                     "Register again after this many seconds without a broadcast from the learner")
-      ->capture_default_str()
-      ->check(CLI::Range(0.5, 1e6));
-  worker->add_option("--flush-transitions", wf->flush_transitions, "Push a batch at this many pending transitions")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 10000000));
-  worker->add_option("--max-pending-transitions", wf->max_pending_transitions,
-                     "Bounded outgoing buffer: beyond this many unsent transitions the oldest episodes are "
-                     "dropped (and counted)")
-      ->capture_default_str()
-      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
-  worker->add_option("--send-hwm", wf->transport.send_hwm,
-                     "Batches ZeroMQ may queue toward the learner before sending blocks (then the buffer above "
-                     "fills)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 100000));
-  worker->add_option("--flush-ms", wf->flush_ms, "... or this long after the first pending episode [ms]")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 600000));
-  auto processes = std::make_shared<int>(-1);
-  worker->add_option("--processes", *processes,
-                     "Host launcher: run N worker processes with these flags (0: one per core), restart one "
-                     "that dies, stop all on SIGINT/SIGTERM (default: this process is the one worker)")
-      ->check(CLI::Range(0, 4096));
-  auto wsec = std::make_shared<std::pair<std::string, std::string>>();  // key file, learner's .pub
-  worker->add_option("--curve-secret", wsec->first, "This worker's CURVE key file (macmappo keygen)")
-      ->envname("MACMAPPO_CURVE_SECRET");
-  worker->add_option("--curve-server", wsec->second, "The learner's CURVE public key file (.pub)")
-      ->envname("MACMAPPO_CURVE_SERVER");
-  worker->callback([wf, wsec, processes, &exit_code] {
-    if (wsec->first.empty() != wsec->second.empty()) {
+  // worker: the same flags as macmappo-worker, checked here, then this process becomes that
+  // LibTorch-free binary with the same arguments (the pid stays; a launcher's children are it too)
+  auto wf = std::make_shared<actor::WorkerFlags>();
+  CLI::App* worker = app.add_subcommand(
+      "worker", "Run one rollout worker (the LibTorch-free macmappo-worker); it takes its settings from the learner");
+  actor::AddWorkerOptions(worker, *wf);
+  worker->callback([wf] {
+    if (wf->curve_secret.empty() != wf->curve_server.empty()) {
       throw std::invalid_argument("--curve-secret and --curve-server go together (this worker's key file, and "
                                   "the learner's .pub file)");
     }
-    if (*processes >= 0) {
-      if (wf->worker_id >= 0) {
-        throw std::invalid_argument("--worker-id names one worker; with --processes the learner assigns each its id");
-      }
-      common::DeriveEndpoints(wf->connect);  // a bad address fails here, not in every child
-      if (!wsec->first.empty()) common::ReadCurveSecretFile(wsec->first);
-      exit_code = RunHostLauncher(*wf, *processes, *wsec);
-      return;
-    }
-    if (!wsec->first.empty()) {
-      const common::CurveKeyPair k = common::ReadCurveSecretFile(wsec->first);
-      wf->transport.curve.public_key = k.public_key;
-      wf->transport.curve.secret_key = k.secret_key;
-      wf->transport.curve.server_key = common::ReadCurvePublicFile(wsec->second);
-    }
-    InstallSignalHandlers();
-    exit_code = actor::RunWorkerProcess(*wf, &g_stop);
+    ExecWorkerBinary();
   });
 }
 

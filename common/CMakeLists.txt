@@ -18,6 +18,7 @@ macmappo_add_library(common
   kv.cc
   policy_config.cc
   policy_overrides.cc
+  stop_signal.cc
   task_spec.cc
   transition.cc
   transport.cc
@@ -26,10 +27,20 @@ macmappo_add_library(common
 target_link_libraries(macmappo_common PUBLIC macmappo::proto PRIVATE cppzmq)
 add_dependencies(macmappo_common macmappo_build_info)
 
-# macmappo::common_nets — the LibTorch networks (actor inference in workers, training in the
-# learner). Only targets that need LibTorch link it.
+# macmappo::common_policy — the actor's forward pass in Eigen for workers (no LibTorch), and the
+# parameter layout it shares with the learner's LibTorch actor.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+macmappo_add_library(common_policy
+  policy/actor_layout.cc
+  policy/eigen_actor.cc
+  policy/inference_policy.cc
+)
+target_link_libraries(macmappo_common_policy PUBLIC macmappo::common Eigen3::Eigen)
+
+# macmappo::common_nets — the LibTorch networks the learner trains. Only targets that need
+# LibTorch link it.
 macmappo_add_library(common_nets
   nets/networks.cc
   nets/policy_bank.cc
 )
-target_link_libraries(macmappo_common_nets PUBLIC macmappo::common ${TORCH_LIBRARIES})
+target_link_libraries(macmappo_common_nets PUBLIC macmappo::common_policy ${TORCH_LIBRARIES})

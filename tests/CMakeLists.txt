@@ -31,6 +31,7 @@ macmappo_add_test(learner_core_test
 macmappo_add_test(learner_test
   SOURCES
     common/nets/networks_test.cc
+    common/policy/eigen_actor_vs_torch_test.cc
     learner/event_writer_test.cc
     learner/learner_test.cc
     learner/learner_wiring_test.cc
@@ -45,6 +46,11 @@ macmappo_add_test(common_test
     common/transport_test.cc
     common/weights_blob_test.cc
   LIBS macmappo::common)
+
+macmappo_add_test(common_policy_test
+  SOURCES
+    common/policy/eigen_actor_test.cc
+  LIBS macmappo::common_policy)
 
 macmappo_add_test(runtime_test
   SOURCES

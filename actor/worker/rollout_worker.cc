@@ -14,7 +14,7 @@ RolloutWorker::RolloutWorker(const std::string& scenario, const env::ScenarioPar
     const uint64_t seed = config.base_seed + static_cast<uint64_t>(config.worker_id) * config.num_envs + j;
     envs_.emplace_back(scenario, params, macro, seed, j);
   }
-  policy_ = std::make_unique<common::PolicyBank>(envs_.front().task(), policy);
+  policy_ = std::make_unique<common::InferencePolicy>(envs_.front().task(), policy);
   policy_->Seed(config.base_seed * 7919 + static_cast<uint64_t>(config.worker_id) + 1);
   running_.resize(envs_.size());
   obs_.resize(policy_->num_roles());

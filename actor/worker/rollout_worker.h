@@ -1,4 +1,4 @@
-// The rollout loop of one worker: K macro-action envs, batched actor inference for the agents
+// The rollout loop of one worker: K macro-action envs, batched actor inference (Eigen, no LibTorch) for the agents
 // that must decide, whole episodes of macro-transitions out. Single-threaded; the runtime gives
 // each worker process one thread (scale with processes).
 #pragma once
@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "actor/macro/macro_env.h"
-#include "common/nets/policy_bank.h"
+#include "common/policy/inference_policy.h"
 
 namespace macmappo::actor {
 
@@ -37,7 +37,7 @@ class RolloutWorker {
   ~RolloutWorker();
 
   const common::TaskSpec& task() const { return envs_.front().task(); }
-  common::PolicyBank& policy() { return *policy_; }
+  common::InferencePolicy& policy() { return *policy_; }
   int64_t policy_version() const { return version_; }
   // Primitive env steps taken so far (all envs).
   int64_t env_steps() const { return env_steps_; }
@@ -67,7 +67,7 @@ class RolloutWorker {
 
   WorkerConfig config_;
   std::vector<macro::MacroEnv> envs_;
-  std::unique_ptr<common::PolicyBank> policy_;
+  std::unique_ptr<common::InferencePolicy> policy_;
   std::vector<std::vector<common::MacroTransition>> running_;  // per env: current episode
   std::string scenario_;
   env::ScenarioParams params_;

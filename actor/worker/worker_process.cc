@@ -39,9 +39,6 @@ std::optional<common::ReplyDecoded> AskLearner(common::WorkerTransport& t, const
 }  // namespace
 
 int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* stop) {
-  // Inference batches are a few hundred rows at most: one intra-op thread is fastest, and
-  // LibTorch's default (one per core) makes N workers on N cores fight over every core.
-  common::SetComputeThreads(1);
   if (cfg.max_pending_transitions < cfg.flush_transitions) {
     throw std::invalid_argument("max_pending_transitions (" + std::to_string(cfg.max_pending_transitions) +
                                 ") must be >= flush_transitions (" + std::to_string(cfg.flush_transitions) +
