@@ -46,7 +46,7 @@ double MedianOf(std::vector<double> v) {
 int RunPipelineBench(const PipelineFlags& f) {
   RunConfig rc = ParseRunConfig(CollectKv(f.config, f.overrides));
   common::SetComputeThreads(1);
-  std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s;
+  std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s, rss_mb;
   for (int r = 0; r < f.runs; ++r) {
     // baseline: env + batched inference in this process, no transport
     {
@@ -88,6 +88,10 @@ int RunPipelineBench(const PipelineFlags& f) {
       };
       learner::ServerResult res;
       learner::RunLearnerServer(c.task, c.learner, c.server, tick, nullptr, &res);
+      if (workers) {
+        workers->StopAll();
+        rss_mb.push_back(static_cast<double>(workers->peak_rss_kib()) / 1024.0);
+      }
       workers.reset();
       fs::remove_all(dir);
       const double span = res.wall_s - std::max(0.0, res.first_data_s);
@@ -116,15 +120,17 @@ int RunPipelineBench(const PipelineFlags& f) {
   j["learner_update_share_of_wall"] = MedianOf(share);
   j["update_time_split"] = {{"forward", MedianOf(fwd)}, {"backward", MedianOf(bwd)},
                             {"optimizer", MedianOf(opt)}, {"batch_assembly", MedianOf(asm_s)}};
+  // the largest worker's peak resident set over every run
+  j["worker_peak_rss_mb"] = rss_mb.empty() ? 0.0 : *std::max_element(rss_mb.begin(), rss_mb.end());
   j["runs"] = {{"baseline", base}, {"learning_off", off}, {"learning_on", on}};
   if (f.json) {
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("bench pipeline: %s %s, %d workers: baseline %.0f env steps/s (1 process), learning off "
-                "%.0f (%.0f%% of %dx baseline), learning on %.0f; learner busy %.0f%% of wall\n",
+                "%.0f (%.0f%% of %dx baseline), learning on %.0f; learner busy %.0f%% of wall; worker peak RSS %.0f MB\n",
                 rc.scenario.c_str(), j["mode"].get<std::string>().c_str(), f.workers, MedianOf(base),
                 MedianOf(off), 100.0 * j["transport_efficiency"].get<double>(), f.workers, MedianOf(on),
-                100.0 * MedianOf(share));
+                100.0 * MedianOf(share), j["worker_peak_rss_mb"].get<double>());
   }
   return 0;
 }

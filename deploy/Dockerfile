@@ -7,7 +7,7 @@ RUN useradd --create-home --uid 10001 macmappo
 WORKDIR /src
 COPY . /src
 RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release && cmake --build build -j"$(nproc)" --target macmappo \
-    && install -m 0755 build/bin/macmappo /usr/local/bin/macmappo \
+    && install -m 0755 build/bin/macmappo build/bin/macmappo-worker /usr/local/bin/ \
     && install -d -o macmappo /src/configs /runs \
     && rm -rf build
 USER macmappo
