@@ -8,6 +8,7 @@ macmappo_add_library(app
   run_commands.cc
   run_common.cc
   run_config.cc
+  update_bench.cc
 )
 target_link_libraries(macmappo_app
   PUBLIC macmappo::actor_worker macmappo::actor_overrides macmappo::learner CLI11::CLI11

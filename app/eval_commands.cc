@@ -18,6 +18,7 @@
 #include "actor/worker/rollout_worker.h"
 #include "app/run_common.h"
 #include "app/run_config.h"
+#include "app/update_bench.h"
 #include "learner/checkpoint.h"
 #include "learner/server.h"
 
@@ -276,6 +277,7 @@ void RegisterEvalCommands(CLI::App& app, int& exit_code) {
     p->add_flag("--json", pf->json, "Print one JSON object");
     p->add_option("overrides", pf->overrides, "key=value settings (as for train)");
     p->callback([pf, &exit_code] { exit_code = RunPipelineBench(*pf); });
+    RegisterUpdateBench(bench, exit_code);
   }
 }
 

@@ -1,5 +1,7 @@
 #include "learner/learner.h"
 
+#include <ATen/record_function.h>
+
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -19,6 +21,10 @@ namespace macmappo::learner {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+// profiler scopes (RECORD_USER_SCOPE; free while no profiler runs): what `bench update` counts as
+// the loss and as the optimizer
+constexpr const char* kLossScope = "macmappo::loss";
+constexpr const char* kOptimizerScope = "macmappo::optimizer";
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // [B, dim] float tensor from rows gathered by `idx` out of per-transition vectors.
@@ -236,16 +242,26 @@ double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const 
   }
   Clock::time_point t0 = Clock::now();
   const torch::Tensor v = critic->forward(in);
-  const torch::Tensor vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
+  torch::Tensor vl;
+  {
+    RECORD_USER_SCOPE(kLossScope);  // for `bench update`'s split by op kind
+    vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
+  }
   st.forward_s += Since(t0);
   t0 = Clock::now();
-  opt.ZeroGrad();
+  {
+    RECORD_USER_SCOPE(kOptimizerScope);
+    opt.ZeroGrad();
+  }
   (vl * ppo.value_loss_coef).backward();
   st.backward_s += Since(t0);
   t0 = Clock::now();
-  const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
-  if (grad_norm != nullptr) *grad_norm = gn;
-  opt.Step();
+  {
+    RECORD_USER_SCOPE(kOptimizerScope);
+    const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
+    if (grad_norm != nullptr) *grad_norm = gn;
+    opt.Step();
+  }
   st.optimizer_s += Since(t0);
   return vl.item<double>();
 }
@@ -540,17 +556,29 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     const torch::Tensor idx = a_perm[epoch][r].slice(0, lo, hi);
     Clock::time_point t0 = Clock::now();
     const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
-    const PolicyLossTerms pl = PolicyLoss(ev.log_prob, a_logp[r].index_select(0, idx), a_adv[r].index_select(0, idx), ppo.clip);
-    const torch::Tensor entropy = ev.entropy.mean();
-    const torch::Tensor loss = pl.loss - entropy_coef * entropy;
+    const torch::Tensor old_logp = a_logp[r].index_select(0, idx), adv = a_adv[r].index_select(0, idx);
+    PolicyLossTerms pl;
+    torch::Tensor entropy, loss;
+    {
+      RECORD_USER_SCOPE(kLossScope);
+      pl = PolicyLoss(ev.log_prob, old_logp, adv, ppo.clip);
+      entropy = ev.entropy.mean();
+      loss = pl.loss - entropy_coef * entropy;
+    }
     ts.forward_s += Since(t0);
     t0 = Clock::now();
-    impl_->actor_flat[r]->ZeroGrad();
+    {
+      RECORD_USER_SCOPE(kOptimizerScope);
+      impl_->actor_flat[r]->ZeroGrad();
+    }
     loss.backward();
     ts.backward_s += Since(t0);
     t0 = Clock::now();
-    task.grad_norm = impl_->actor_flat[r]->ClipGradNorm(ppo.max_grad_norm);
-    impl_->actor_flat[r]->Step();
+    {
+      RECORD_USER_SCOPE(kOptimizerScope);
+      task.grad_norm = impl_->actor_flat[r]->ClipGradNorm(ppo.max_grad_norm);
+      impl_->actor_flat[r]->Step();
+    }
     ts.optimizer_s += Since(t0);
     task.loss = pl.loss.item<double>();
     task.entropy = entropy.item<double>();

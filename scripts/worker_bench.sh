@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Workers with and without LibTorch, side by side (issue 24 item 5): `bench pipeline` with two
-# binaries alternated, N runs each per config, and every worker's peak RSS from its own exit log
-# line ("peak RSS N MB", written by both builds). Writes docs/data/worker_bench.json with every
-# run and the medians and ratios. Run it alone on the machine.
+# binaries alternated, N runs each per config, and the workers' peak RSS: VmHWM of every child
+# process of the bench, read from /proc every 0.2 s while it runs (the same measure for both
+# builds; getrusage's ru_maxrss would also count a child's forked copy of its parent before exec).
+# Writes docs/data/worker_bench.json with every run and the medians and ratios. Run it alone on
+# the machine.
 #   bash scripts/worker_bench.sh --before OLD_MACMAPPO --after NEW_MACMAPPO [--runs N] [--seconds S] [--out FILE]
 # NEW_MACMAPPO needs its macmappo-worker beside it (copy both into one directory).
 set -euo pipefail
@@ -32,13 +34,23 @@ for cfg in configs/simple_spread_macro.conf configs/simple_spread_primitive.conf
       bin="$before"; [ "$which" = after ] && bin="$after"
       echo "worker_bench: $which run $r: $cfg" >&2
       "$bin" bench pipeline --workers 2 --seconds "$seconds" --runs 1 --json --config "$cfg" \
-        > "$tmp/out.json" 2> "$tmp/err.log"
-      python3 - "$which" "$cfg" "$bin" "$tmp/out.json" "$tmp/err.log" >> "$lines" <<'PY'
-import json, re, sys
-which, cfg, binary, out, err = sys.argv[1:]
+        > "$tmp/out.json" 2> "$tmp/err.log" &
+      pid=$!
+      : > "$tmp/hwm"
+      while kill -0 "$pid" 2> /dev/null; do
+        for c in $(pgrep -P "$pid" || true); do
+          awk '/^VmHWM:/ {print $2}' "/proc/$c/status" 2> /dev/null >> "$tmp/hwm" || true
+        done
+        sleep 0.2  # sampling period of the RSS probe
+      done
+      wait "$pid"
+      python3 - "$which" "$cfg" "$bin" "$tmp/out.json" "$tmp/hwm" >> "$lines" <<'PY'
+import json, sys
+which, cfg, binary, out, hwm = sys.argv[1:]
 res = json.loads([l for l in open(out) if l.startswith("{")][-1])
-rss = [float(m) for m in re.findall(r"peak RSS (\d+(?:\.\d+)?) MB", open(err).read())]
-print(json.dumps({"binary": which, "path": binary, "config": cfg, "result": res, "worker_peak_rss_mb": rss}))
+kib = [int(x) for x in open(hwm).read().split()]
+print(json.dumps({"binary": which, "path": binary, "config": cfg, "result": res,
+                  "worker_peak_rss_mb": max(kib) / 1024.0 if kib else 0.0}))
 PY
     done
   done
@@ -56,7 +68,7 @@ for cfg in sorted({r["config"] for r in rows}):
             "learning_off_env_steps_per_second": statistics.median(r["result"]["learning_off_env_steps_per_second"] for r in rs),
             "learning_on_env_steps_per_second": statistics.median(r["result"]["learning_on_env_steps_per_second"] for r in rs),
             "baseline_env_steps_per_second": statistics.median(r["result"]["baseline_env_steps_per_second"] for r in rs),
-            "worker_peak_rss_mb_max": max(max(r["worker_peak_rss_mb"] or [0]) for r in rs),
+            "worker_peak_rss_mb_max": max(r["worker_peak_rss_mb"] for r in rs),
         }
     s["ratio_after_over_before"] = {k: s["after"][k] / s["before"][k] for k in s["after"] if s["before"][k]}
     summary[cfg] = s

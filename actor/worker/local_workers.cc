@@ -1,7 +1,6 @@
 #include "actor/worker/local_workers.h"
 
 #include <signal.h>
-#include <sys/resource.h>
 #include <sys/wait.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -10,6 +9,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <thread>
 
@@ -48,17 +48,25 @@ LocalWorkers::LocalWorkers(std::string connect, int n, std::vector<std::string> 
 
 LocalWorkers::~LocalWorkers() { StopAll(); }
 
-bool LocalWorkers::Wait(pid_t pid, int& status, bool block) {
-  struct rusage usage {};
-  if (::wait4(pid, &status, block ? 0 : WNOHANG, &usage) != pid) return false;
-  peak_rss_kib_ = std::max(peak_rss_kib_, usage.ru_maxrss);
-  return true;
+long PeakRssKib(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return 0;
+}
+
+void LocalWorkers::SampleRss() {
+  for (const auto& [id, pid] : pids_) {
+    if (pid > 0) peak_rss_kib_ = std::max(peak_rss_kib_, PeakRssKib(pid));
+  }
 }
 
 void LocalWorkers::Reap(bool restart) {
+  SampleRss();
   for (auto& [id, pid] : pids_) {
     int status = 0;
-    if (pid > 0 && Wait(pid, status, false)) {
+    if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
       pid = -1;
       if (restart) {
         spdlog::warn("{}: worker {} exited (status {}), restarting", who_, id, status);
@@ -70,10 +78,11 @@ void LocalWorkers::Reap(bool restart) {
 }
 
 int LocalWorkers::ReapHost(bool& failed) {
+  SampleRss();
   int running = 0;
   for (auto& [id, pid] : pids_) {
     int status = 0;
-    if (pid > 0 && Wait(pid, status, false)) {
+    if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
       pid = -1;
       const bool exited = WIFEXITED(status);
       const int code = exited ? WEXITSTATUS(status) : -1;
@@ -99,17 +108,17 @@ void LocalWorkers::SignalAll(int sig) {
 }
 
 void LocalWorkers::StopAll() {
+  SampleRss();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   for (auto& [id, pid] : pids_) {
     while (pid > 0 && std::chrono::steady_clock::now() < deadline) {
       int status = 0;
-      if (Wait(pid, status, false)) pid = -1;
+      if (::waitpid(pid, &status, WNOHANG) == pid) pid = -1;
       else std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling a child's exit
     }
     if (pid > 0) {
       ::kill(pid, SIGKILL);
-      int status = 0;
-      Wait(pid, status, true);
+      ::waitpid(pid, nullptr, 0);
       pid = -1;
     }
   }

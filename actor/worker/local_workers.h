@@ -17,6 +17,11 @@ namespace macmappo::actor {
 // naming the path when it is not an executable file.
 std::string WorkerExecutable();
 
+// The peak resident set of process `pid`'s current image [KiB]: VmHWM of /proc/PID/status, 0
+// when unreadable (gone). Unlike getrusage's ru_maxrss it does not count the memory a process
+// had before its exec (a forked copy of its parent).
+long PeakRssKib(pid_t pid);
+
 class LocalWorkers {
  public:
   // Starts `n` workers connecting to `connect`, each with `extra_args`; `who` names the owner in
@@ -40,13 +45,14 @@ class LocalWorkers {
   void StopAll();
   // Workers restarted so far.
   int restarts() const { return restarts_; }
-  // The largest peak resident set of the workers reaped so far [KiB] (getrusage's ru_maxrss).
+  // The largest peak resident set of any worker [KiB] (PeakRssKib, sampled at every Reap,
+  // ReapHost and StopAll while the workers run).
   long peak_rss_kib() const { return peak_rss_kib_; }
 
  private:
   void Start(int id);
-  // waitpid(pid, WNOHANG or blocking) that also records the child's peak RSS.
-  bool Wait(pid_t pid, int& status, bool block);
+  // Records the running workers' peak RSS.
+  void SampleRss();
 
   std::string exe_;
   std::string connect_;

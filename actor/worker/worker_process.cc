@@ -1,12 +1,13 @@
 #include "actor/worker/worker_process.h"
 
-#include <sys/resource.h>
+#include <unistd.h>
 
 #include <spdlog/spdlog.h>
 
 #include <thread>
 
 #include "actor/cli/overrides.h"
+#include "actor/worker/local_workers.h"
 #include "actor/worker/rollout_worker.h"
 #include "common/codec.h"
 #include "common/policy_overrides.h"
@@ -327,12 +328,10 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   transport.Send(common::EncodeGoodbye({wc.worker_id, sent_total, versions_received, worker.policy_version(),
                                         dropped_buffer, first_version, finished_transitions + unfinished,
                                         unfinished}));
-  rusage usage{};
-  ::getrusage(RUSAGE_SELF, &usage);
   spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer; pacing pauses "
                "that ran out: {}; peak RSS {:.0f} MB",
                wc.worker_id, stop_reason, sent_total, dropped_buffer, pauses_ran_out,
-               static_cast<double>(usage.ru_maxrss) / 1024.0);
+               static_cast<double>(PeakRssKib(::getpid())) / 1024.0);
   const double loop_s = std::max(1e-9, std::chrono::duration<double>(Clock::now() - loop_start).count());
   spdlog::info("worker {}: time: stepping {:.0f}%, encoding {:.0f}%, sending {:.0f}%, the rest (control, "
                "pauses) {:.0f}%",

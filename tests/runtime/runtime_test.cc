@@ -639,11 +639,12 @@ TEST(RuntimeMultiHostTest, APartitionedWorkerDropsBoundedCountedAndResumes) {
   EXPECT_EQ(acc.at("version").get<int>(), 12) << "training went on after the partition";
   const json& w = acc.at("workers").at("0");
   EXPECT_GT(w.at("dropped_buffer").get<int64_t>(), 0);
-  // memory stayed bounded while it dropped (libtorch alone takes a few hundred MB)
+  // memory stayed bounded while it dropped: the LibTorch-free worker runs in ~12 MB, its 400
+  // pending transitions and one queued batch add well under 1 MB
   const size_t at = worker.log().find("peak RSS ");
   ASSERT_NE(at, std::string::npos) << worker.log();
   const double peak_mb = std::stod(worker.log().substr(at + 9));
-  EXPECT_LT(peak_mb, 1024.0) << "MB";
+  EXPECT_LT(peak_mb, 64.0) << "MB";
   RecordProperty("worker_peak_rss_mb", std::to_string(peak_mb));
   EXPECT_TRUE(w.at("clean_exit").get<bool>());
   EXPECT_EQ(w.at("sent"), w.at("received"));
