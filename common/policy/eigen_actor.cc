@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -13,8 +14,6 @@ namespace {
 constexpr float kLog2Pi = 1.8378770664093453f;  // log(2 pi)
 constexpr float kLayerNormEps = 1e-5f;          // torch.nn.LayerNorm's default
 
-using ConstRowMap = Eigen::Map<const RowMatrix>;
-using ConstRowVec = Eigen::Map<const Eigen::RowVectorXf>;
 
 // nn.init.orthogonal_ (Saxe et al. 2014): QR of a Gaussian matrix, signs fixed by diag(R),
 // scaled by `gain`; `out` [rows, cols] row-major.
@@ -37,28 +36,74 @@ void Orthogonal(int rows, int cols, double gain, PolicyRng& rng, float* out) {
   else w = static_cast<float>(gain) * q;
 }
 
-// y = x W^T + b for every row.
-void ApplyLinear(const RowMatrix& x, const float* w, const float* b, int in, int out, RowMatrix& y) {
-  y.resize(x.rows(), out);
-  y.noalias() = x * ConstRowMap(w, out, in).transpose();
-  y.rowwise() += ConstRowVec(b, out);
+// Sixteen floats in one vector (GCC vector extensions: one zmm on AVX-512, two ymm on AVX2, four
+// xmm otherwise).
+typedef float V16 __attribute__((vector_size(64)));
+
+// y[r, :] = x[r, :] W^T + b for `rows` rows, from the transposed weights wt [in, out]. Outputs
+// in blocks of 16 with 8 rows at a time keep their sums in registers over the whole input (one
+// weight load feeds 8 multiply-adds); the rest goes one output at a time. Built for AVX-512,
+// AVX2 and plain x86-64, chosen at load time by the CPU (GCC function multiversioning).
+__attribute__((target_clones("avx512f", "avx2", "default")))
+void LinearRows(const float* __restrict x, int64_t rows, int in, const float* __restrict wt,
+                const float* __restrict bias, int out, float* __restrict y, int64_t y_stride) {
+  constexpr int kRows = 8;
+  const int out16 = out / 16 * 16;
+  for (int64_t r0 = 0; r0 < rows; r0 += kRows) {
+    const int nr = static_cast<int>(std::min<int64_t>(kRows, rows - r0));
+    const float* xb = x + r0 * in;
+    float* yb = y + r0 * y_stride;
+    for (int o = 0; o < out16; o += 16) {
+      V16 b, w;  // unaligned loads and stores through memcpy (no V16 crosses a call boundary)
+      std::memcpy(&b, bias + o, sizeof(b));
+      if (nr == kRows) {
+        V16 acc[kRows];
+        for (int r = 0; r < kRows; ++r) acc[r] = b;
+        for (int i = 0; i < in; ++i) {
+          std::memcpy(&w, wt + static_cast<int64_t>(i) * out + o, sizeof(w));
+          for (int r = 0; r < kRows; ++r) acc[r] += xb[r * in + i] * w;
+        }
+        for (int r = 0; r < kRows; ++r) std::memcpy(yb + r * y_stride + o, &acc[r], sizeof(w));
+      } else {
+        for (int r = 0; r < nr; ++r) {
+          V16 acc = b;
+          for (int i = 0; i < in; ++i) {
+            std::memcpy(&w, wt + static_cast<int64_t>(i) * out + o, sizeof(w));
+            acc += xb[r * in + i] * w;
+          }
+          std::memcpy(yb + r * y_stride + o, &acc, sizeof(w));
+        }
+      }
+    }
+    for (int r = 0; r < nr; ++r) {
+      for (int o = out16; o < out; ++o) {
+        float acc = bias[o];
+        for (int i = 0; i < in; ++i) acc += xb[r * in + i] * wt[static_cast<int64_t>(i) * out + o];
+        yb[r * y_stride + o] = acc;
+      }
+    }
+  }
 }
 
-// LayerNorm over each row in place: (x - mean) / sqrt(var + eps) * g + b (biased variance).
-void ApplyLayerNorm(const float* g, const float* b, int n, RowMatrix& x) {
-  const Eigen::VectorXf mean = x.rowwise().mean();
-  x.colwise() -= mean;
-  const Eigen::VectorXf rstd = (x.array().square().rowwise().mean() + kLayerNormEps).rsqrt();
-  x.array().colwise() *= rstd.array();
-  x.array().rowwise() *= ConstRowVec(g, n).array();
-  x.rowwise() += ConstRowVec(b, n);
+// LayerNorm of each of `rows` rows of width n in place: (x - mean) / sqrt(var + eps) * g + b
+// (biased variance, as torch.nn.LayerNorm).
+void LayerNormRows(float* x, int64_t rows, int n, const float* g, const float* b) {
+  const Eigen::Map<const Eigen::ArrayXf> gain(g, n), shift(b, n);
+  for (int64_t r = 0; r < rows; ++r) {
+    Eigen::Map<Eigen::ArrayXf> row(x + r * n, n);
+    const float mean = row.mean();
+    const float var = (row - mean).square().mean();
+    const float rstd = 1.0f / std::sqrt(var + kLayerNormEps);
+    row = (row - mean) * rstd * gain + shift;
+  }
 }
 
 }  // namespace
 
 EigenActor::EigenActor(int in_dim, const std::vector<ActionHead>& heads, const MlpConfig& mlp, double log_std_init,
                        uint64_t init_seed)
-    : heads_(heads), mlp_(mlp), in_dim_(in_dim), layout_(ActorParamLayout(in_dim, heads, mlp)) {
+    : heads_(heads), mlp_(mlp), in_dim_(in_dim), relu_(mlp.activation == "relu"),
+      layout_(ActorParamLayout(in_dim, heads, mlp)) {
   if (in_dim < 1) throw std::invalid_argument("actor input width must be >= 1, got " + std::to_string(in_dim));
   for (const ActionHead& h : heads_) {
     if (h.size < 1) throw std::invalid_argument("action head '" + h.meaning + "' has size " + std::to_string(h.size));
@@ -71,6 +116,7 @@ EigenActor::EigenActor(int in_dim, const std::vector<ActionHead>& heads, const M
   PolicyRng rng(init_seed);
   const double hidden_gain = mlp_.activation == "relu" ? std::sqrt(2.0) : 5.0 / 3.0;
   for (const Linear& l : linears_) Orthogonal(l.out, l.in, hidden_gain, rng, at(l.w));
+  // (the transposed copies follow at the end)
   for (const Linear& l : outputs_) Orthogonal(l.out, l.in, 0.01, rng, at(l.w));
   const auto ones = [this](const Norm& n) { std::fill(at(n.g), at(n.g) + n.n, 1.0f); };
   if (mlp_.feature_norm) ones(feature_norm_);
@@ -80,6 +126,29 @@ EigenActor::EigenActor(int in_dim, const std::vector<ActionHead>& heads, const M
       std::fill(at(log_stds_[k]), at(log_stds_[k]) + heads_[k].size, static_cast<float>(log_std_init));
     }
   }
+  Transpose();
+}
+
+void EigenActor::Transpose() {
+  size_t total = 0;
+  for (Linear* l : AllLinears()) {
+    l->wt = total;
+    total += static_cast<size_t>(l->in) * l->out;
+  }
+  wt_.resize(total);
+  for (Linear* l : AllLinears()) {
+    const float* w = at(l->w);
+    for (int o = 0; o < l->out; ++o) {
+      for (int i = 0; i < l->in; ++i) wt_[l->wt + static_cast<size_t>(i) * l->out + o] = w[static_cast<size_t>(o) * l->in + i];
+    }
+  }
+}
+
+std::vector<EigenActor::Linear*> EigenActor::AllLinears() {
+  std::vector<Linear*> all;
+  for (Linear& l : linears_) all.push_back(&l);
+  for (Linear& l : outputs_) all.push_back(&l);
+  return all;
 }
 
 void EigenActor::Bind() {
@@ -128,6 +197,7 @@ void EigenActor::Load(std::span<const float> flat) {
                                 std::to_string(flat_.size()));
   }
   std::copy(flat.begin(), flat.end(), flat_.begin());
+  Transpose();
 }
 
 const RowMatrix& EigenActor::Forward(std::span<const float> x, int64_t batch) {
@@ -135,21 +205,31 @@ const RowMatrix& EigenActor::Forward(std::span<const float> x, int64_t batch) {
     throw std::invalid_argument("actor input has " + std::to_string(x.size()) + " floats, expected " +
                                 std::to_string(batch) + " x " + std::to_string(in_dim_));
   }
-  // trunk: input norm, then Linear -> activation -> LayerNorm per layer
-  h_ = ConstRowMap(x.data(), batch, in_dim_);
-  if (mlp_.feature_norm) ApplyLayerNorm(at(feature_norm_.g), at(feature_norm_.b), feature_norm_.n, h_);
-  for (size_t i = 0; i < linears_.size(); ++i) {
-    ApplyLinear(h_, at(linears_[i].w), at(linears_[i].b), linears_[i].in, linears_[i].out, tmp_);
-    if (mlp_.activation == "relu") h_ = tmp_.cwiseMax(0.0f);
-    else h_ = tmp_.array().tanh();
-    ApplyLayerNorm(at(norms_[i].g), at(norms_[i].b), norms_[i].n, h_);
+  // trunk: input norm, then Linear -> activation -> LayerNorm per layer, in two scratch buffers
+  const float* h = x.data();
+  if (mlp_.feature_norm) {
+    in_.assign(x.begin(), x.end());
+    LayerNormRows(in_.data(), batch, in_dim_, at(feature_norm_.g), at(feature_norm_.b));
+    h = in_.data();
   }
-  // heads side by side
+  const size_t hidden = static_cast<size_t>(batch) * mlp_.hidden;
+  if (ping_.size() < hidden) ping_.resize(hidden), pong_.resize(hidden);
+  float* next = ping_.data();
+  for (size_t i = 0; i < linears_.size(); ++i) {
+    const Linear& l = linears_[i];
+    LinearRows(h, batch, l.in, wt_.data() + l.wt, at(l.b), l.out, next, l.out);
+    Eigen::Map<Eigen::ArrayXf> act(next, static_cast<Eigen::Index>(hidden));
+    if (relu_) act = act.max(0.0f);
+    else act = act.tanh();
+    LayerNormRows(next, batch, l.out, at(norms_[i].g), at(norms_[i].b));
+    h = next;
+    next = next == ping_.data() ? pong_.data() : ping_.data();
+  }
+  // heads side by side: head k writes its columns of out_
   out_.resize(batch, out_dim_);
   int col = 0;
   for (const Linear& l : outputs_) {
-    ApplyLinear(h_, at(l.w), at(l.b), l.in, l.out, tmp_);
-    out_.middleCols(col, l.out) = tmp_;
+    LinearRows(h, batch, l.in, wt_.data() + l.wt, at(l.b), l.out, out_.data() + col, out_dim_);
     col += l.out;
   }
   return out_;

@@ -66,8 +66,9 @@ class EigenActor {
  private:
   // views into flat_ by offset (so copies and moves stay valid)
   struct Linear {
-    size_t w = 0;  // [out, in] row-major
-    size_t b = 0;  // [out]
+    size_t w = 0;   // [out, in] row-major, in flat_
+    size_t b = 0;   // [out], in flat_
+    size_t wt = 0;  // [in, out] row-major (transposed), in wt_
     int in = 0, out = 0;
   };
   struct Norm {
@@ -75,13 +76,16 @@ class EigenActor {
     size_t b = 0;  // [n]
     int n = 0;
   };
-  void Bind();  // sets the offsets below from layout_
+  void Bind();       // sets the offsets below from layout_
+  void Transpose();  // refreshes wt_ from flat_
+  std::vector<Linear*> AllLinears();
   const float* at(size_t offset) const { return flat_.data() + offset; }
   float* at(size_t offset) { return flat_.data() + offset; }
 
   std::vector<ActionHead> heads_;
   MlpConfig mlp_;
   int in_dim_ = 0;
+  bool relu_ = false;
   int action_dim_ = 0;
   int out_dim_ = 0;  // sum of head sizes
   std::vector<ParamShape> layout_;
@@ -91,7 +95,9 @@ class EigenActor {
   std::vector<Linear> linears_;
   std::vector<Norm> norms_;
   std::vector<Linear> outputs_;
-  RowMatrix h_, tmp_, out_;  // scratch
+  std::vector<float> wt_;               // every Linear's weights transposed
+  std::vector<float> in_, ping_, pong_;  // scratch: normalized input, hidden activations
+  RowMatrix out_;                        // head outputs
 };
 
 }  // namespace macmappo::common
