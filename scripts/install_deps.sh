@@ -19,6 +19,8 @@ PACKAGES=(
   docker-compose gnuplot-nox iproute2
   # the HTML replay test opens the replay in a real headless browser
   chromium
+  # a one-node Slurm for the batch script's tests (tests/slurm; root only)
+  slurmctld slurmd slurm-client munge
   # experiment reports (scripts/results_report.py) and the soak check
   python3
 )

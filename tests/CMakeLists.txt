@@ -58,3 +58,10 @@ macmappo_add_test(runtime_test
   LIBS macmappo::common macmappo::actor_overrides nlohmann_json::nlohmann_json
   LABELS runtime)
 add_dependencies(runtime_test macmappo)
+
+macmappo_add_test(slurm_test
+  SOURCES
+    slurm/slurm_test.cc
+  LIBS macmappo::common nlohmann_json::nlohmann_json
+  LABELS slurm)
+add_dependencies(slurm_test macmappo)
