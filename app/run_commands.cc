@@ -25,11 +25,24 @@
 namespace macmappo::app {
 namespace {
 
+namespace fs = std::filesystem;
+
 // this process's arguments, for `worker` to hand on (SetCommandLine)
 std::vector<std::string> g_args;
 
 // Replaces this process with the worker binary, passing the arguments after `worker`; throws
 // std::runtime_error when the binary is missing or exec fails.
+// --auto-resume: true when `run_dir` holds a complete checkpoint (then the run resumes).
+bool HasCheckpoint(const std::string& run_dir) {
+  if (run_dir.empty() || !fs::exists(fs::path(run_dir) / "checkpoints")) return false;
+  try {
+    learner::ResolveCheckpoint(run_dir);
+    return true;
+  } catch (const std::runtime_error&) {
+    return false;
+  }
+}
+
 [[noreturn]] void ExecWorkerBinary() {
   const std::string exe = actor::WorkerExecutable();
   const auto it = std::find(g_args.begin(), g_args.end(), "worker");
@@ -43,9 +56,9 @@ std::vector<std::string> g_args;
   throw std::runtime_error("cannot run the worker binary " + exe + ": " + std::strerror(errno));
 }
 
-namespace fs = std::filesystem;
 
 struct TrainFlags {
+  bool auto_resume = false;
   std::string config;
   int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::string run_dir;
@@ -56,8 +69,9 @@ struct TrainFlags {
   std::vector<std::string> overrides;
 };
 
-int RunTrain(const TrainFlags& f) {
-  common::KeyValues kv = CollectKv(f.config, f.overrides);
+int RunTrain(TrainFlags f) {
+  if (f.auto_resume) f.resume = HasCheckpoint(f.run_dir);
+  common::KeyValues kv = CollectKv(f.auto_resume && f.resume ? "" : f.config, f.overrides);
   if (f.resume) {
     if (f.run_dir.empty()) throw std::invalid_argument("--resume needs --run-dir");
     common::KeyValues saved = learner::ReadCheckpointRunConfig(learner::ResolveCheckpoint(f.run_dir));
@@ -114,6 +128,7 @@ int RunTrain(const TrainFlags& f) {
 }
 
 struct LearnerFlags {
+  bool auto_resume = false;
   std::string bind = "tcp://0.0.0.0:5555";
   std::string run_dir;
   std::string config;
@@ -123,8 +138,13 @@ struct LearnerFlags {
   std::vector<std::string> overrides;
 };
 
-int RunLearner(const LearnerFlags& f) {
-  common::KeyValues kv = CollectKv(f.config, f.overrides);
+int RunLearner(LearnerFlags f) {
+  if (f.auto_resume) {
+    f.resume = HasCheckpoint(f.run_dir);
+    spdlog::info("learner: --auto-resume: {}", f.resume ? "resuming from the newest checkpoint in " + f.run_dir
+                                                          : "no checkpoint in " + f.run_dir + " yet, starting");
+  }
+  common::KeyValues kv = CollectKv(f.auto_resume && f.resume ? "" : f.config, f.overrides);
   if (f.resume) {
     common::KeyValues saved = learner::ReadCheckpointRunConfig(learner::ResolveCheckpoint(f.run_dir));
     for (const auto& [k, v] : kv) saved[k] = v;
@@ -171,6 +191,8 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   train->add_option("--run-dir", tf->run_dir, "Run directory (default: runs/<scenario>_<mode>_<time>)");
   train->add_option("--bind", tf->bind, "Learner address (default: tcp://127.0.0.1:0, a free loopback port; port 0 anywhere lets the kernel choose)");
   train->add_flag("--resume", tf->resume, "Continue the run in --run-dir from its newest checkpoint");
+  train->add_flag("--auto-resume", tf->auto_resume,
+                  "Continue the run in --run-dir when it has a checkpoint, else start it (--config applies only then)");
   train->add_flag("--dry-run", tf->dry_run, "Validate the configuration, print it resolved, and exit");
   AddSecurityOptions(train, tf->security);
   train->add_option("overrides", tf->overrides,
@@ -187,6 +209,10 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   learner_cmd->add_option("--run-dir", lf->run_dir, "Run directory")->required()->envname("MACMAPPO_RUN_DIR");
   learner_cmd->add_option("--config", lf->config, "key=value config file (see configs/)")->envname("MACMAPPO_CONFIG");
   learner_cmd->add_flag("--resume", lf->resume, "Continue from the newest checkpoint in --run-dir");
+  learner_cmd->add_flag("--auto-resume", lf->auto_resume,
+                        "Continue from the newest checkpoint in --run-dir when there is one, else start the run "
+                        "(--config applies only then); for services that restart")
+      ->envname("MACMAPPO_AUTO_RESUME");
   AddSecurityOptions(learner_cmd, lf->security);
   learner_cmd->add_option("--expected-workers", lf->expected_workers,
                           "Workers that will join (splits evaluation episodes; 0: those registered)")

@@ -1,15 +1,21 @@
-# macmappo image: Debian 12 with the same packages as scripts/install_deps.sh, built from this
-# repository, running as an unprivileged user. Keys and configs are mounted, never baked in.
-FROM debian:12
+# macmappo image: Debian 12, built from this repository in a build stage; the runtime stage has
+# only the binaries, the configs and the libraries they load (no compilers, no ccache cache),
+# and runs as an unprivileged user. Keys and run directories are mounted, never baked in
+# (.dockerignore keeps deploy/keys/ and every *.key file out of the build context).
+FROM debian:12 AS build
 COPY scripts/install_deps.sh /tmp/install_deps.sh
-RUN bash /tmp/install_deps.sh && rm -rf /var/lib/apt/lists/* /tmp/install_deps.sh
-RUN useradd --create-home --uid 10001 macmappo
+RUN bash /tmp/install_deps.sh --build && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . /src
-RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release && cmake --build build -j"$(nproc)" --target macmappo \
-    && install -m 0755 build/bin/macmappo build/bin/macmappo-worker /usr/local/bin/ \
-    && install -d -o macmappo /src/configs /runs \
-    && rm -rf build
+RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release && cmake --build build -j"$(nproc)" --target macmappo
+
+FROM debian:12
+COPY scripts/install_deps.sh /tmp/install_deps.sh
+RUN bash /tmp/install_deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install_deps.sh
+RUN useradd --create-home --uid 10001 macmappo
+COPY --from=build /src/build/bin/macmappo /src/build/bin/macmappo-worker /usr/local/bin/
+COPY --from=build /src/configs /src/configs
+RUN install -d -o macmappo /runs
 USER macmappo
 WORKDIR /home/macmappo
 ENTRYPOINT ["/usr/local/bin/macmappo"]

@@ -1,16 +1,23 @@
-# One learner and N workers: `docker compose -f deploy/docker-compose.yml up --scale worker=N`.
-# Settings come from environment variables (a .env file next to this one works too):
+# One learner and its workers on one docker host:
+#   docker-compose -f deploy/docker-compose.yml up --build                                  (CURVE keys)
+#   docker-compose --env-file deploy/insecure.env -f deploy/docker-compose.yml up --build   (no keys)
+# Workers on a second docker host: deploy/docker-compose.workers.yml. Settings come from
+# environment variables (or an --env-file):
 #   MACMAPPO_CONFIG   config file inside the image (default configs/simple_spread_macro.conf)
 #   MACMAPPO_RUN      run directory name under the runs volume (default run)
 #   MACMAPPO_PORT     learner port P; P+1 and P+2 are used as well (default 5555)
-#   MACMAPPO_WORKERS  expected number of workers, for pacing and evaluation (default 2)
+#   MACMAPPO_WORKERS  worker processes the worker service runs (its host launcher), and so the
+#                     learner's --expected-workers (default 2)
 #   MACMAPPO_KEYS     host directory with the CURVE keys, mounted read-only at /keys (default
 #                     ./keys next to this file): learner.key + learner.pub for the learner, and
-#                     workers/*.pub (allowed) plus workers/compose.key, the key the scaled workers
-#                     share. Make them with `macmappo keygen --out deploy/keys/learner` and
+#                     workers/*.pub (allowed) plus workers/compose.key, the key the workers share.
+#                     Make them with `macmappo keygen --out deploy/keys/learner` and
 #                     `macmappo keygen --out deploy/keys/workers/compose`, readable by uid 10001.
-#                     Without keys: MACMAPPO_CURVE_SECRET= MACMAPPO_WORKER_KEY= MACMAPPO_INSECURE=1
-#                     (the learner then warns: anyone who reaches the ports can send data).
+#                     Without keys: --env-file deploy/insecure.env (every key variable empty and
+#                     MACMAPPO_INSECURE=1; the learner then warns: anyone who reaches the ports
+#                     can send data).
+# The learner restarts after a crash and resumes its run (--auto-resume); both services have
+# healthchecks (the learner's port accepts connections; the launcher has live workers).
 version: "3.8"
 
 services:
@@ -25,6 +32,7 @@ services:
       - tcp://0.0.0.0:${MACMAPPO_PORT:-5555}
       - --run-dir
       - /runs/${MACMAPPO_RUN:-run}
+      - --auto-resume
       - --config
       - /src/${MACMAPPO_CONFIG:-configs/simple_spread_macro.conf}
       - --expected-workers
@@ -38,6 +46,13 @@ services:
       - ${MACMAPPO_KEYS:-./keys}:/keys:ro
     ports:
       - "${MACMAPPO_PORT:-5555}-${MACMAPPO_PORT_LAST:-5557}:${MACMAPPO_PORT:-5555}-${MACMAPPO_PORT_LAST:-5557}"
+    restart: on-failure
+    healthcheck:
+      test: ["CMD", "bash", "-c", "exec 3<> /dev/tcp/127.0.0.1/${MACMAPPO_PORT:-5555}"]
+      interval: 30s
+      timeout: 5s
+      retries: 3
+      start_period: 30s
     stop_signal: SIGINT
     stop_grace_period: 60s
 
@@ -53,8 +68,17 @@ services:
       - ${MACMAPPO_KEYS:-./keys}:/keys:ro
     command:
       - worker
-    stop_signal: SIGINT
+      - --processes
+      - "${MACMAPPO_WORKERS:-2}"
     restart: on-failure
+    healthcheck:
+      test: ["CMD", "bash", "-c", "grep -qs macmappo-worker /proc/[0-9]*/cmdline"]
+      interval: 30s
+      timeout: 5s
+      retries: 3
+      start_period: 30s
+    stop_signal: SIGINT
+    stop_grace_period: 30s
 
 volumes:
   runs:

@@ -2,7 +2,21 @@
 # Installs every system package macmappo needs from Debian 12's archive.
 # Idempotent: packages already installed are left alone and apt is not touched when nothing is
 # missing. Works as root, or through sudo for any other user.
+#   bash scripts/install_deps.sh            everything: build, tests, tools
+#   bash scripts/install_deps.sh --build    only what building macmappo needs (the image's build stage)
+#   bash scripts/install_deps.sh --runtime  only what the built binaries load (the image's runtime stage)
 set -euo pipefail
+
+# what the binaries load at run time (their libraries pull in the rest): the runtime image
+RUNTIME=(libtorch1.13 libopenblas0-pthread libzmq5 libprotobuf32 libsodium23 libspdlog1.10)
+BUILD=(
+  cmake g++ make ccache pkg-config
+  libtorch-dev libopenblas0-pthread
+  libzmq3-dev cppzmq-dev libsodium-dev
+  libprotobuf-dev protobuf-compiler
+  libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
+  libcli11-dev nlohmann-json3-dev
+)
 
 PACKAGES=(
   # toolchain
@@ -21,9 +35,15 @@ PACKAGES=(
   chromium
   # a one-node Slurm for the batch script's tests (tests/slurm; root only)
   slurmctld slurmd slurm-client munge
-  # experiment reports (scripts/results_report.py) and the soak check
-  python3
+  # experiment reports (scripts/results_report.py), the soak check, the compose test's YAML
+  python3 python3-yaml
 )
+case "${1:-}" in
+  "") ;;
+  --build) PACKAGES=("${BUILD[@]}") ;;
+  --runtime) PACKAGES=("${RUNTIME[@]}") ;;
+  *) echo "install_deps: unknown argument '$1' (allowed: --build, --runtime, or nothing for everything)" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -13,7 +13,8 @@ macmappo_add_test(cli_test
     cli/plot_command_test.cc
     cli/render_command_test.cc
     cli/run_commands_test.cc
-  LIBS nlohmann_json::nlohmann_json
+    deploy/compose_test.cc
+  LIBS macmappo::common nlohmann_json::nlohmann_json
   LABELS cli)
 add_dependencies(cli_test macmappo)
 
