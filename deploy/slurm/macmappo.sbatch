@@ -53,9 +53,9 @@ first_workers=$((cpus - learner_cpus))
 expected=$((first_workers + (nodes - 1) * cpus))
 host="$(scontrol show hostnames "$SLURM_JOB_NODELIST" | head -n 1)"
 
-# the learner, in this batch shell's node; --resume once the run has a checkpoint
-start=(--config "$config")
-if compgen -G "$run_dir/checkpoints/ckpt_*" > /dev/null; then start=(--resume); fi
+# the learner, in this batch shell's node; it resumes once the run has a complete checkpoint
+# (--auto-resume: a requeued job), else starts the run from --config
+start=(--auto-resume --config "$config")
 learner_log="$run_dir/learner-$SLURM_JOB_ID-${SLURM_RESTART_COUNT:-0}.log"
 "$bin" learner --bind tcp://0.0.0.0:0 --run-dir "$run_dir" "${start[@]}" --expected-workers "$expected" \
   --curve-secret "$keys/learner.key" --curve-allow "$keys/worker.pub" "${overrides[@]}" > "$learner_log" 2>&1 &
