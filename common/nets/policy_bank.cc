@@ -4,31 +4,19 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
+#include "common/policy/actor_layout.h"
+
 namespace macmappo::common {
 
 PolicyBank::PolicyBank(const TaskSpec& task, const PolicyConfig& config)
     : task_(task), config_(config), gen_(at::make_generator<at::CPUGeneratorImpl>(0)) {
   config_.Validate();
-  role_of_.assign(task.num_agents(), -1);
-  for (int i = 0; i < task.num_agents(); ++i) {
-    const AgentTaskSpec& a = task.agents[i];
-    int r = 0;
-    while (r < num_roles() && roles_[r] != a.role) ++r;
-    if (r == num_roles()) {
-      roles_.push_back(a.role);
-      const int in_dim = a.obs_dim + (config_.actor_agent_id ? task.num_agents() : 0);
-      input_dims_.push_back(in_dim);
-      actors_.emplace_back(in_dim, a.heads, config_.mlp, config_.log_std_init);
-    } else {
-      // agents that share an actor must share its layout
-      const AgentTaskSpec& first = task.agents[std::distance(role_of_.begin(),
-                                                            std::find(role_of_.begin(), role_of_.end(), r))];
-      if (first.obs_dim != a.obs_dim || first.action_dim() != a.action_dim()) {
-        throw std::invalid_argument("agents " + first.name + " and " + a.name + " share role " +
-                                    a.role + " but not their layouts");
-      }
-    }
-    role_of_[i] = r;
+  RoleLayout layout = AssignRoles(task, config_.actor_agent_id);
+  roles_ = std::move(layout.roles);
+  role_of_ = std::move(layout.role_of);
+  input_dims_ = layout.input_dims;
+  for (size_t r = 0; r < roles_.size(); ++r) {
+    actors_.emplace_back(input_dims_[r], task.agents[layout.first_agent[r]].heads, config_.mlp, config_.log_std_init);
   }
 }
 

@@ -1,5 +1,8 @@
 #include "common/policy/actor_layout.h"
 
+#include <algorithm>
+#include <stdexcept>
+
 namespace macmappo::common {
 
 int64_t ParamShape::numel() const {
@@ -42,6 +45,30 @@ int64_t LayoutSize(const std::vector<ParamShape>& layout) {
   int64_t n = 0;
   for (const ParamShape& p : layout) n += p.numel();
   return n;
+}
+
+RoleLayout AssignRoles(const TaskSpec& task, bool actor_agent_id) {
+  RoleLayout out;
+  out.role_of.assign(task.num_agents(), -1);
+  for (int i = 0; i < task.num_agents(); ++i) {
+    const AgentTaskSpec& a = task.agents[i];
+    const auto it = std::find(out.roles.begin(), out.roles.end(), a.role);
+    const int r = static_cast<int>(it - out.roles.begin());
+    if (it == out.roles.end()) {
+      out.roles.push_back(a.role);
+      out.first_agent.push_back(i);
+      out.input_dims.push_back(a.obs_dim + (actor_agent_id ? task.num_agents() : 0));
+    } else {
+      // agents that share an actor must share its layout
+      const AgentTaskSpec& first = task.agents[out.first_agent[r]];
+      if (first.obs_dim != a.obs_dim || first.action_dim() != a.action_dim()) {
+        throw std::invalid_argument("agents " + first.name + " and " + a.name + " share role " + a.role +
+                                    " but not their layouts");
+      }
+    }
+    out.role_of[i] = r;
+  }
+  return out;
 }
 
 }  // namespace macmappo::common

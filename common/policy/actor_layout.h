@@ -32,4 +32,16 @@ std::vector<ParamShape> ActorParamLayout(int in_dim, const std::vector<ActionHea
 // Total floats of a layout.
 int64_t LayoutSize(const std::vector<ParamShape>& layout);
 
+// The actors of a task: one per role, in order of first appearance (agents of a role share it).
+struct RoleLayout {
+  std::vector<std::string> roles;  // role names
+  std::vector<int> role_of;        // per agent: its role's index
+  std::vector<int> first_agent;    // per role: the first agent that has it
+  std::vector<int> input_dims;     // per role: obs_dim (+ num_agents with the agent-id one-hot)
+};
+
+// Assigns the roles of `task`; throws std::invalid_argument when agents that share a role differ
+// in observation or action layout.
+RoleLayout AssignRoles(const TaskSpec& task, bool actor_agent_id);
+
 }  // namespace macmappo::common

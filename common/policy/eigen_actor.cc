@@ -98,6 +98,22 @@ void LayerNormRows(float* x, int64_t rows, int n, const float* g, const float* b
   }
 }
 
+// log N(v; mean, exp(log_std)^2) of one dimension (networks.cc GaussianLogProb).
+float GaussianLogDensity(float v, float mean, float log_std) {
+  const float z = (v - mean) * std::exp(-log_std);
+  return -0.5f * z * z - log_std - 0.5f * kLog2Pi;
+}
+
+// log-softmax of the `n` logits `o` into `logp` (max-shifted, as torch.log_softmax).
+void LogSoftmax(const float* o, int n, std::vector<float>& logp) {
+  const float mx = *std::max_element(o, o + n);
+  float sum = 0.0f;
+  for (int j = 0; j < n; ++j) sum += std::exp(o[j] - mx);
+  const float lse = std::log(sum);
+  logp.resize(n);
+  for (int j = 0; j < n; ++j) logp[j] = o[j] - mx - lse;
+}
+
 }  // namespace
 
 EigenActor::EigenActor(int in_dim, const std::vector<ActionHead>& heads, const MlpConfig& mlp, double log_std_init,
@@ -251,23 +267,17 @@ void EigenActor::Act(std::span<const float> x, int64_t batch, bool deterministic
       const int n = heads_[k].size;
       const float* o = out.data() + b * out_dim_ + col;
       if (heads_[k].kind == HeadKind::kGaussian) {
-        // N(mean, exp(log_std)^2) per dimension, log-density summed (networks.cc GaussianLogProb)
+        // N(mean, exp(log_std)^2) per dimension, log-density summed
         for (int j = 0; j < n; ++j) {
           const float ls = at(log_stds_[k])[j];
           const float v = deterministic ? o[j] : o[j] + std::exp(ls) * normal(rng);
-          const float z = (v - o[j]) * std::exp(-ls);
-          lp += -0.5f * z * z - ls - 0.5f * kLog2Pi;
+          lp += GaussianLogDensity(v, o[j], ls);
           a[acol + j] = v;
         }
         acol += n;
       } else {
         // log-softmax, then argmax or inverse-CDF sampling
-        const float mx = *std::max_element(o, o + n);
-        float sum = 0.0f;
-        for (int j = 0; j < n; ++j) sum += std::exp(o[j] - mx);
-        const float lse = std::log(sum);
-        logp.resize(n);
-        for (int j = 0; j < n; ++j) logp[j] = o[j] - mx - lse;
+        LogSoftmax(o, n, logp);
         int idx = 0;
         if (deterministic) {
           idx = static_cast<int>(std::max_element(logp.begin(), logp.end()) - logp.begin());
@@ -299,7 +309,7 @@ std::vector<float> EigenActor::LogProb(std::span<const float> x, int64_t batch, 
                                 std::to_string(batch) + " x " + std::to_string(action_dim_));
   }
   const RowMatrix& out = Forward(x, batch);
-  std::vector<float> lps(static_cast<size_t>(batch), 0.0f);
+  std::vector<float> lps(static_cast<size_t>(batch), 0.0f), logp;
   for (int64_t b = 0; b < batch; ++b) {
     const float* a = actions.data() + b * action_dim_;
     int col = 0, acol = 0;
@@ -307,22 +317,16 @@ std::vector<float> EigenActor::LogProb(std::span<const float> x, int64_t batch, 
       const int n = heads_[k].size;
       const float* o = out.data() + b * out_dim_ + col;
       if (heads_[k].kind == HeadKind::kGaussian) {
-        for (int j = 0; j < n; ++j) {
-          const float ls = at(log_stds_[k])[j];
-          const float z = (a[acol + j] - o[j]) * std::exp(-ls);
-          lps[b] += -0.5f * z * z - ls - 0.5f * kLog2Pi;
-        }
+        for (int j = 0; j < n; ++j) lps[b] += GaussianLogDensity(a[acol + j], o[j], at(log_stds_[k])[j]);
         acol += n;
       } else {
-        const float mx = *std::max_element(o, o + n);
-        float sum = 0.0f;
-        for (int j = 0; j < n; ++j) sum += std::exp(o[j] - mx);
         const int idx = static_cast<int>(a[acol]);
         if (idx < 0 || idx >= n) {
           throw std::invalid_argument("categorical action " + std::to_string(a[acol]) + " outside [0, " +
                                       std::to_string(n) + ")");
         }
-        lps[b] += o[idx] - mx - std::log(sum);
+        LogSoftmax(o, n, logp);
+        lps[b] += logp[idx];
         acol += 1;
       }
       col += n;

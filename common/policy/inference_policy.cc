@@ -8,26 +8,13 @@ namespace macmappo::common {
 InferencePolicy::InferencePolicy(const TaskSpec& task, const PolicyConfig& config)
     : task_(task), config_(config), rng_(0) {
   config_.Validate();
-  role_of_.assign(task.num_agents(), -1);
-  for (int i = 0; i < task.num_agents(); ++i) {
-    const AgentTaskSpec& a = task.agents[i];
-    int r = 0;
-    while (r < num_roles() && roles_[r] != a.role) ++r;
-    if (r == num_roles()) {
-      roles_.push_back(a.role);
-      const int in_dim = a.obs_dim + (config_.actor_agent_id ? task.num_agents() : 0);
-      // a fixed seed per role: until the learner's weights arrive, every worker starts alike
-      actors_.emplace_back(in_dim, a.heads, config_.mlp, config_.log_std_init, 1000003ULL * (r + 1));
-    } else {
-      // agents that share an actor must share its layout
-      const auto first_it = std::find(role_of_.begin(), role_of_.end(), r);
-      const AgentTaskSpec& first = task.agents[std::distance(role_of_.begin(), first_it)];
-      if (first.obs_dim != a.obs_dim || first.action_dim() != a.action_dim()) {
-        throw std::invalid_argument("agents " + first.name + " and " + a.name + " share role " + a.role +
-                                    " but not their layouts");
-      }
-    }
-    role_of_[i] = r;
+  RoleLayout layout = AssignRoles(task, config_.actor_agent_id);
+  roles_ = std::move(layout.roles);
+  role_of_ = std::move(layout.role_of);
+  for (size_t r = 0; r < roles_.size(); ++r) {
+    // a fixed seed per role: until the learner's weights arrive, every worker starts alike
+    actors_.emplace_back(layout.input_dims[r], task.agents[layout.first_agent[r]].heads, config_.mlp,
+                         config_.log_std_init, 1000003ULL * (r + 1));
   }
 }
 
