@@ -1,6 +1,8 @@
 #include "app/run_commands.h"
 
 #include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <spdlog/spdlog.h>
 
@@ -57,8 +59,93 @@ bool HasCheckpoint(const std::string& run_dir) {
 }
 
 
+// A learner group's flags (learner and train).
+struct GroupFlags {
+  std::string address;
+  int size = 1;
+  int rank = 0;
+  double timeout_s = 60.0;
+};
+
+void AddGroupOptions(CLI::App* cmd, GroupFlags& g) {
+  cmd->add_option("--group", g.address,
+                  "Learner group: tcp://HOST:PORT where rank 0 serves the group's store (rank 0 binds it; port 0 "
+                  "on rank 0: a free one, logged)")
+      ->envname("MACMAPPO_GROUP");
+  cmd->add_option("--group-size", g.size, "Ranks in the learner group (1: no group)")
+      ->capture_default_str()
+      ->envname("MACMAPPO_GROUP_SIZE");
+  cmd->add_option("--rank", g.rank, "This learner's rank in the group, 0 to --group-size - 1")
+      ->capture_default_str()
+      ->envname("MACMAPPO_RANK");
+  cmd->add_option("--group-timeout", g.timeout_s,
+                  "Seconds a rank waits for the others (joining, and every collective) before it stops "
+                  "and names the lost rank")
+      ->capture_default_str()
+      ->envname("MACMAPPO_GROUP_TIMEOUT");
+}
+
+learner::GroupConfig ToGroupConfig(const GroupFlags& f) {
+  learner::GroupConfig g{f.address, f.size, f.rank, f.timeout_s};
+  if (g.size > 1 && g.address.empty()) throw std::invalid_argument("--group-size > 1 needs --group tcp://HOST:PORT");
+  if (g.size == 1 && (!g.address.empty() || g.rank != 0)) {
+    throw std::invalid_argument("--group and --rank need --group-size > 1");
+  }
+  learner::ValidateGroupConfig(g);
+  return g;
+}
+
+// The other ranks of a local group (`train --learners W`): `train` processes of this binary that
+// die with this one.
+class LocalRanks {
+ public:
+  void Start(const std::vector<std::string>& args) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      std::vector<const char*> argv;
+      for (const std::string& a : args) argv.push_back(a.c_str());
+      argv.push_back(nullptr);
+      execv("/proc/self/exe", const_cast<char* const*>(argv.data()));
+      _exit(127);
+    }
+    if (pid < 0) throw std::runtime_error("fork failed for a learner rank");
+    pids_.push_back(pid);
+  }
+  // Waits up to `seconds` for every rank to exit, then kills the rest; returns how many exited
+  // with a code other than 0.
+  int Wait(double seconds) {
+    int failed = 0;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    for (pid_t& pid : pids_) {
+      int status = 0;
+      while (pid > 0) {
+        const pid_t r = ::waitpid(pid, &status, WNOHANG);
+        if (r == pid || r < 0) {
+          if (r < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) ++failed;
+          pid = -1;
+        } else if (std::chrono::steady_clock::now() > until) {
+          ::kill(pid, SIGKILL);
+          ::waitpid(pid, nullptr, 0);
+          ++failed;
+          pid = -1;
+        } else {
+          std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+      }
+    }
+    return failed;
+  }
+  ~LocalRanks() { Wait(0.0); }
+
+ private:
+  std::vector<pid_t> pids_;
+};
+
 struct TrainFlags {
   bool auto_resume = false;
+  int learners = 1;
+  GroupFlags group;
   std::string config;
   int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::string run_dir;
@@ -79,16 +166,45 @@ int RunTrain(TrainFlags f) {
     kv = saved;
   }
   RunConfig rc = ParseRunConfig(kv);
+  if (f.learners > 1 && f.group.size > 1) {
+    throw std::invalid_argument("--learners starts a local group; --group/--group-size join one: give one of them");
+  }
+  rc.server.group = ToGroupConfig(f.group);
+  if (f.learners > 1) {
+    if (f.workers < f.learners) {
+      throw std::invalid_argument("--learners " + std::to_string(f.learners) + " needs at least as many --workers (" +
+                                  std::to_string(f.workers) + "): every rank serves its own");
+    }
+    rc.server.group = learner::GroupConfig{"tcp://127.0.0.1:0", f.learners, 0, f.group.timeout_s};
+  }
   if (f.dry_run) {
     for (const auto& [k, v] : rc.resolved) std::printf("%s=%s\n", k.c_str(), v.c_str());
     return 0;
   }
+  const int ranks = rc.server.group.size, rank = rc.server.group.rank;
+  const int total_workers = f.workers;
+  // --learners W: the workers split over the ranks (the first take the remainder)
+  if (f.learners > 1) f.workers = total_workers / ranks + (total_workers % ranks > 0 ? 1 : 0);
   rc.server.run_dir = f.run_dir.empty() ? DefaultRunDir(rc) : f.run_dir;
   rc.server.resume = f.resume;
   rc.server.bind = f.bind.empty() ? "tcp://127.0.0.1:0" : f.bind;
   rc.server.expected_workers = f.workers;
   rc.SetPacing(f.workers);
-  SaveResolvedConfig(rc, rc.server.run_dir);
+  if (rank == 0) SaveResolvedConfig(rc, rc.server.run_dir);
+  if (ranks > 1) spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(rank) + "] [%^%l%$] %v");
+  LocalRanks local_ranks;
+  if (f.learners > 1) {
+    // the other ranks: `train` processes that join this one's group with the same config
+    rc.server.on_group_bound = [&](const std::string& address) {
+      for (int r = 1; r < ranks; ++r) {
+        const int n = total_workers / ranks + (r < total_workers % ranks ? 1 : 0);
+        local_ranks.Start({"macmappo", "train", "--group", address, "--group-size", std::to_string(ranks), "--rank",
+                           std::to_string(r), "--group-timeout", std::to_string(f.group.timeout_s), "--workers",
+                           std::to_string(n), "--run-dir", rc.server.run_dir, "--config",
+                           (fs::path(rc.server.run_dir) / "config.txt").string()});
+      }
+    };
+  }
   spdlog::info("train: {} ({}), {} workers x {} envs, budget {} env steps, run dir {}", rc.scenario,
                rc.macro.primitive ? "primitive" : "macro", f.workers, rc.server.num_envs_per_worker,
                rc.server.env_steps_budget, rc.server.run_dir);
@@ -118,17 +234,26 @@ int RunTrain(TrainFlags f) {
     if (!workers) workers = std::make_unique<LocalWorkers>(connect, f.workers, worker_args);
     workers->Reap(training);
   };
-  const int rc_code = learner::RunLearnerServer(rc.task, rc.learner, rc.server, tick, &g_stop);
+  int rc_code = learner::RunLearnerServer(rc.task, rc.learner, rc.server, tick, &g_stop);
   training = false;
   if (workers) {
     workers->StopAll();
     spdlog::info("train: done; {} worker restarts; run dir {}", workers->restarts(), rc.server.run_dir);
+  }
+  if (f.learners > 1) {
+    // the other ranks stop with this one (or already stopped when one was lost)
+    const int failed = local_ranks.Wait(rc.server.group.timeout_s + 30.0);
+    if (failed > 0) {
+      spdlog::error("train: {} of the {} other learner ranks did not stop cleanly", failed, ranks - 1);
+      rc_code = std::max(rc_code, 1);
+    }
   }
   return rc_code;
 }
 
 struct LearnerFlags {
   bool auto_resume = false;
+  GroupFlags group;
   std::string bind = "tcp://0.0.0.0:5555";
   std::string run_dir;
   std::string config;
@@ -139,6 +264,11 @@ struct LearnerFlags {
 };
 
 int RunLearner(LearnerFlags f) {
+  if (f.group.size > 1 && f.group.rank > 0 && (f.resume || f.auto_resume)) {
+    // a group resumes from rank 0's checkpoint, which rank 0 hands to every rank
+    spdlog::info("learner: rank {}: --resume / --auto-resume: the state comes from rank 0", f.group.rank);
+    f.resume = f.auto_resume = false;
+  }
   if (f.auto_resume) {
     f.resume = HasCheckpoint(f.run_dir);
     spdlog::info("learner: --auto-resume: {}", f.resume ? "resuming from the newest checkpoint in " + f.run_dir
@@ -151,13 +281,17 @@ int RunLearner(LearnerFlags f) {
     kv = saved;
   }
   RunConfig rc = ParseRunConfig(kv);
+  rc.server.group = ToGroupConfig(f.group);
   rc.server.run_dir = f.run_dir;
   rc.server.resume = f.resume;
   rc.server.bind = f.bind;
   rc.server.expected_workers = f.expected_workers;
   rc.SetPacing(f.expected_workers);
   ApplyLearnerSecurity(f.bind, f.security, rc.server.transport);
-  SaveResolvedConfig(rc, f.run_dir);
+  if (rc.server.group.rank == 0) SaveResolvedConfig(rc, f.run_dir);
+  if (rc.server.group.enabled()) {
+    spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(rc.server.group.rank) + "] [%^%l%$] %v");
+  }
   InstallSignalHandlers();
   return learner::RunLearnerServer(rc.task, rc.learner, rc.server, nullptr, &g_stop);
 }
@@ -195,6 +329,11 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
                   "Continue the run in --run-dir when it has a checkpoint, else start it (--config applies only then)");
   train->add_flag("--dry-run", tf->dry_run, "Validate the configuration, print it resolved, and exit");
   AddSecurityOptions(train, tf->security);
+  train->add_option("--learners", tf->learners,
+                    "Learner ranks of a local group (1: one learner); --workers are split over them")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  AddGroupOptions(train, tf->group);
   train->add_option("overrides", tf->overrides,
                     "key=value settings: scenario, scenario parameters, macro, learner and runtime keys "
                     "(e.g. scenario=simple_spread N=3 mode=macro env_steps=2000000 lr=7e-4)");
@@ -214,6 +353,7 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
                         "(--config applies only then); for services that restart")
       ->envname("MACMAPPO_AUTO_RESUME");
   AddSecurityOptions(learner_cmd, lf->security);
+  AddGroupOptions(learner_cmd, lf->group);
   learner_cmd->add_option("--expected-workers", lf->expected_workers,
                           "Workers that will join (splits evaluation episodes; 0: those registered)")
       ->capture_default_str();

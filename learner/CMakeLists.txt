@@ -11,6 +11,7 @@ macmappo_add_library(learner
   checkpoint.cc
   event_writer.cc
   flat_adam.cc
+  group.cc
   learner.cc
   ppo_loss.cc
   server.cc
@@ -18,3 +19,5 @@ macmappo_add_library(learner
 target_link_libraries(macmappo_learner
   PUBLIC macmappo::learner_core macmappo::common_nets
   PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
+# group.cc includes c10d's ProcessGroupGloo, declared only with USE_C10D_GLOO (libgloo-dev)
+set_source_files_properties(group.cc PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)

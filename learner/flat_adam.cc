@@ -25,7 +25,8 @@ FlatAdam::FlatAdam(torch::optim::Adam& opt) : opt_(opt) {
   for (const torch::Tensor& p : params_) offsets_.push_back(offsets_.back() + p.numel());
   const int64_t n = offsets_.back();
   param_ = torch::empty({n});
-  grad_ = torch::zeros({n});
+  grad_all_ = torch::zeros({n + 1});
+  grad_ = grad_all_.narrow(0, 0, n);
   exp_avg_ = torch::zeros({n});
   exp_avg_sq_ = torch::zeros({n});
   Link(false);
@@ -64,6 +65,24 @@ void FlatAdam::Link(bool copy_state) {
 }
 
 void FlatAdam::Relink() { Link(true); }
+
+int64_t FlatAdam::step() const { return states_.empty() ? 0 : states_.front()->step(); }
+
+void FlatAdam::set_step(int64_t step) {
+  for (torch::optim::AdamParamState* s : states_) s->step(step);
+}
+
+FlatAdam::Saved FlatAdam::Save() const {
+  return Saved{param_.clone(), exp_avg_.clone(), exp_avg_sq_.clone(), step()};
+}
+
+void FlatAdam::Restore(const Saved& s) {
+  torch::NoGradGuard no_grad;
+  param_.copy_(s.param);
+  exp_avg_.copy_(s.exp_avg);
+  exp_avg_sq_.copy_(s.exp_avg_sq);
+  set_step(s.step);
+}
 
 void FlatAdam::ZeroGrad() { grad_.zero_(); }
 

@@ -28,6 +28,24 @@ class FlatAdam {
   // state was loaded: copies both into the flat buffers and re-points them.
   void Relink();
 
+  // The gradient buffer with one slot more at its end, for a learner group's weighted average:
+  // [gradients..., weight] all-reduced as one tensor (learner.cc).
+  torch::Tensor& grad_with_weight() { return grad_all_; }
+  torch::Tensor& grad() { return grad_; }
+  // The flat parameters and both moments (a group's rank 0 broadcasts them), and the step count.
+  std::vector<torch::Tensor*> state_buffers() { return {&param_, &exp_avg_, &exp_avg_sq_}; }
+  int64_t step() const;
+  void set_step(int64_t step);
+
+  // A copy of the parameters, moments and step count, and its restoration (a learner group puts
+  // an update back when a rank is lost in the middle of it).
+  struct Saved {
+    torch::Tensor param, exp_avg, exp_avg_sq;
+    int64_t step = 0;
+  };
+  Saved Save() const;
+  void Restore(const Saved& s);
+
  private:
   void Link(bool copy_state);
 
@@ -35,7 +53,7 @@ class FlatAdam {
   std::vector<torch::Tensor> params_;
   std::vector<int64_t> offsets_;  // params_[k] is [offsets_[k], offsets_[k + 1])
   std::vector<torch::optim::AdamParamState*> states_;  // params_[k]'s state in opt_ (set by Link)
-  torch::Tensor param_, grad_, exp_avg_, exp_avg_sq_;
+  torch::Tensor param_, grad_all_, grad_, exp_avg_, exp_avg_sq_;  // grad_: grad_all_ but its last slot
 };
 
 }  // namespace macmappo::learner

@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "learner/gae.h"
+#include "learner/group.h"
 #include "learner/learner_impl.h"
 #include "learner/ppo_loss.h"
 
@@ -134,7 +135,65 @@ int64_t Learner::CurrentBatchSize() const {
   // than half a batch would be left after this one: it holds 0.5 to 1.5 batches, never a sliver
   const int64_t left = config_.schedule_env_steps - trained;
   if (config_.batch_unit == "env_steps" && left > 0 && left < batch + batch / 2) batch = left;
+  if (group_ != nullptr) batch = (batch + group_->size() - 1) / group_->size();
   return batch;
+}
+
+void Learner::JoinGroup(LearnerGroup* group) {
+  group_ = group;
+  const std::vector<FlatAdam*> flat = impl_->all_flat();
+  group_->OpenChannels(1 + static_cast<int>(flat.size()));  // control + one per network
+  // rank 0's state, to every rank: the flat weights and moments, then the scalars
+  for (FlatAdam* f : flat) {
+    for (torch::Tensor* t : f->state_buffers()) group_->Broadcast(*t, 0);
+  }
+  std::vector<double> s;
+  for (FlatAdam* f : flat) s.push_back(static_cast<double>(f->step()));
+  for (const std::vector<ValueNorm>* norms : {&value_norms_, &cost_value_norms_}) {
+    for (const ValueNorm& n : *norms) s.insert(s.end(), {n.running_mean, n.running_mean_sq, n.debiasing_term});
+  }
+  s.insert(s.end(), {lagrange_, lagrange_integral_, lagrange_prev_cost_});
+  LearnerCounters& c = counters_;
+  for (int64_t v : {c.env_steps, c.transitions, c.updates, c.episodes, c.version, c.dropped_stale}) {
+    s.push_back(static_cast<double>(v));
+  }
+  torch::Tensor t = torch::tensor(s, torch::kFloat64);
+  group_->Broadcast(t, 0);
+  const double* p = t.data_ptr<double>();
+  for (FlatAdam* f : flat) f->set_step(std::llround(*p++));
+  for (std::vector<ValueNorm>* norms : {&value_norms_, &cost_value_norms_}) {
+    for (ValueNorm& n : *norms) {
+      n.running_mean = *p++;
+      n.running_mean_sq = *p++;
+      n.debiasing_term = *p++;
+    }
+  }
+  lagrange_ = *p++;
+  lagrange_integral_ = *p++;
+  lagrange_prev_cost_ = *p++;
+  for (int64_t* v : {&c.env_steps, &c.transitions, &c.updates, &c.episodes, &c.version, &c.dropped_stale}) {
+    *v = std::llround(*p++);
+  }
+}
+
+int64_t Learner::DiscardPending() {
+  const int64_t dropped = pending_transitions_;
+  counters_.env_steps -= pending_env_steps_;
+  counters_.episodes -= static_cast<int64_t>(pending_.size());
+  pending_.clear();
+  pending_transitions_ = 0;
+  pending_env_steps_ = 0;
+  return dropped;
+}
+
+uint64_t Learner::WeightsChecksum() {
+  uint64_t h = 1469598103934665603ULL;
+  for (FlatAdam* f : impl_->all_flat()) {
+    const torch::Tensor& w = *f->state_buffers().front();
+    const auto* b = static_cast<const unsigned char*>(w.data_ptr());
+    for (int64_t i = 0; i < w.numel() * static_cast<int64_t>(w.element_size()); ++i) h = (h ^ b[i]) * 1099511628211ULL;
+  }
+  return h;
 }
 
 bool Learner::ReadyToUpdate() const {
@@ -228,42 +287,80 @@ struct MinibatchTask {
   UpdateStats stats;  // its forward / backward / optimizer seconds
 };
 
-// One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss.
+// A learner group's part of one network's minibatch step: the gradients, scaled by this rank's
+// rows (`weight`), and the weight itself go through one all-reduce of the flat buffer; the sum
+// over ranks divided by the summed weight is the gradient of the mean loss over every rank's
+// minibatch rows. Returns the summed weight (0: no rank had rows, the step is skipped).
+double GroupAverage(FlatAdam& opt, LearnerGroup& group, int channel, double weight, UpdateStats& st) {
+  torch::NoGradGuard no_grad;
+  const Clock::time_point t0 = Clock::now();
+  torch::Tensor& all = opt.grad_with_weight();
+  opt.grad().mul_(weight);
+  all.data_ptr<float>()[all.numel() - 1] = static_cast<float>(weight);
+  group.AllReduceSum(all, channel);
+  const double total = all.data_ptr<float>()[all.numel() - 1];
+  if (total > 0) opt.grad().div_(total);
+  st.allreduce_s += Since(t0);
+  return total;
+}
+
+// A group's share in one network's step: its channel, and for a critic the minibatch's
+// (rows, sum, sum of squares) of returns summed over the ranks (the ValueNorm update).
+struct GroupStep {
+  LearnerGroup* group = nullptr;
+  int channel = 0;
+  const double* moments = nullptr;
+};
+
+// One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss (0
+// when this rank has no rows, `*ran` false; in a group it still takes the group's step).
 double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const PpoConfig& ppo,
                   const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
-                  UpdateStats& st, double* grad_norm) {
-  torch::Tensor targets;
+                  UpdateStats& st, double* grad_norm, const GroupStep* gs, bool* ran) {
+  const int64_t rows = in.defined() ? in.size(0) : 0;
+  *ran = rows > 0;
   if (ppo.use_valuenorm) {
-    const std::vector<double> rv(returns.data_ptr<double>(), returns.data_ptr<double>() + returns.numel());
-    norm.Update(rv);
-    targets = ((returns - norm.mean()) / std::sqrt(norm.var())).to(torch::kFloat32);
-  } else {
-    targets = returns.to(torch::kFloat32);
+    if (gs != nullptr) {
+      if (gs->moments[0] > 0) norm.UpdateMoments(gs->moments[1] / gs->moments[0], gs->moments[2] / gs->moments[0]);
+    } else {
+      const std::vector<double> rv(returns.data_ptr<double>(), returns.data_ptr<double>() + returns.numel());
+      norm.Update(rv);
+    }
   }
+  double loss = 0.0;
   Clock::time_point t0 = Clock::now();
-  const torch::Tensor v = critic->forward(in);
-  torch::Tensor vl;
-  {
-    RECORD_USER_SCOPE(kLossScope);  // for `bench update`'s split by op kind
-    vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
-  }
-  st.forward_s += Since(t0);
-  t0 = Clock::now();
-  {
-    RECORD_USER_SCOPE(kOptimizerScope);
+  if (rows > 0) {
+    const torch::Tensor targets = ppo.use_valuenorm ? ((returns - norm.mean()) / std::sqrt(norm.var())).to(torch::kFloat32)
+                                                    : returns.to(torch::kFloat32);
+    const torch::Tensor v = critic->forward(in);
+    torch::Tensor vl;
+    {
+      RECORD_USER_SCOPE(kLossScope);  // for `bench update`'s split by op kind
+      vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
+    }
+    st.forward_s += Since(t0);
+    t0 = Clock::now();
+    {
+      RECORD_USER_SCOPE(kOptimizerScope);
+      opt.ZeroGrad();
+    }
+    (vl * ppo.value_loss_coef).backward();
+    st.backward_s += Since(t0);
+    loss = vl.item<double>();
+  } else {
     opt.ZeroGrad();
   }
-  (vl * ppo.value_loss_coef).backward();
-  st.backward_s += Since(t0);
   t0 = Clock::now();
   {
     RECORD_USER_SCOPE(kOptimizerScope);
-    const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
-    if (grad_norm != nullptr) *grad_norm = gn;
-    opt.Step();
+    if (gs == nullptr || GroupAverage(opt, *gs->group, gs->channel, static_cast<double>(rows), st) > 0) {
+      const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
+      if (grad_norm != nullptr) *grad_norm = gn;
+      opt.Step();
+    }
   }
   st.optimizer_s += Since(t0);
-  return vl.item<double>();
+  return loss;
 }
 
 // Runs `chain_steps[k]` steps of each chain k on `threads` threads (the caller's included): the
@@ -323,7 +420,30 @@ void RunChains(const std::vector<int64_t>& chain_steps, const std::vector<double
 }  // namespace
 
 UpdateStats Learner::Update(UpdateRecord* record) {
-  if (pending_.empty()) throw std::logic_error("Learner::Update with no pending episodes");
+  if (pending_.empty() && group_ == nullptr) throw std::logic_error("Learner::Update with no pending episodes");
+  if (group_ == nullptr) return UpdateStep(record);
+  // a rank lost in the middle of the update leaves this one with the state before it
+  std::vector<FlatAdam::Saved> saved;
+  for (FlatAdam* f : impl_->all_flat()) saved.push_back(f->Save());
+  const std::vector<ValueNorm> norms = value_norms_, cost_norms = cost_value_norms_;
+  const double lagrange = lagrange_, integral = lagrange_integral_, prev_cost = lagrange_prev_cost_;
+  const at::Tensor gen_state = impl_->shuffle_gen.get_state();
+  try {
+    return UpdateStep(record);
+  } catch (const GroupError&) {
+    const std::vector<FlatAdam*> flat = impl_->all_flat();
+    for (size_t k = 0; k < flat.size(); ++k) flat[k]->Restore(saved[k]);
+    value_norms_ = norms;
+    cost_value_norms_ = cost_norms;
+    lagrange_ = lagrange;
+    lagrange_integral_ = integral;
+    lagrange_prev_cost_ = prev_cost;
+    impl_->shuffle_gen.set_state(gen_state);
+    throw;
+  }
+}
+
+UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   const PpoConfig& ppo = config_.ppo;
   const bool constrained = ppo.constrained();
   UpdateStats st;
@@ -374,19 +494,10 @@ UpdateStats Learner::Update(UpdateRecord* record) {
   st.batch_transitions = pending_transitions_;
   st.batch_env_steps = pending_env_steps_;
   st.batch_episodes = static_cast<int64_t>(pending_.size());
-  st.policy_lag_mean = lag_sum / static_cast<double>(st.batch_transitions);
-  st.episode_cost = 0.5 * cost_sum / static_cast<double>(st.batch_episodes);
+  st.policy_lag_mean = st.batch_transitions > 0 ? lag_sum / static_cast<double>(st.batch_transitions) : 0.0;
+  if (st.batch_transitions == 0) st.policy_lag_min = 0.0;
+  st.episode_cost = st.batch_episodes > 0 ? 0.5 * cost_sum / static_cast<double>(st.batch_episodes) : 0.0;
 
-  // the multiplier follows the measured cost: a PID controller on the cost error (config.h);
-  // the integral term alone is projected gradient ascent on the Lagrangian
-  if (constrained) {
-    const double error = st.episode_cost - ppo.cost_limit;
-    lagrange_integral_ = std::max(0.0, lagrange_integral_ + ppo.lagrange_lr * error);
-    const double rise = lagrange_prev_cost_ >= 0.0 ? std::max(0.0, st.episode_cost - lagrange_prev_cost_) : 0.0;
-    lagrange_ = std::max(0.0, lagrange_integral_ + ppo.lagrange_kp * error + ppo.lagrange_kd * rise);
-    lagrange_prev_cost_ = st.episode_cost;
-  }
-  st.lagrange_multiplier = lagrange_;
 
   // flat order and per-critic groups
   std::vector<const common::MacroTransition*> flat;
@@ -442,7 +553,7 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     }
   }
   // explained variance of the pre-update values
-  {
+  if (!flat.empty()) {
     double mr = 0, mv = 0;
     for (size_t i = 0; i < flat.size(); ++i) mr += ret[i];
     mr /= static_cast<double>(flat.size());
@@ -459,8 +570,89 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     st.explained_variance = var_r > 0 ? 1.0 - var_e / var_r : 0.0;
   }
 
-  // actor tensors per role
+  // critic tensors: old normalized values and raw returns
+  std::vector<torch::Tensor> c_old, c_ret, cc_old, cc_ret;
+  CriticTargets(critic_rows, values, ret, c_old, c_ret);
+  if (constrained) CriticTargets(critic_rows, cost_values, cost_ret, cc_old, cc_ret);
+
+  // the minibatch permutations of every epoch, drawn up front (a group agrees the ValueNorm
+  // statistics of every minibatch before the first step)
   const int n_roles = policy_->num_roles();
+  const int n_mb = ppo.num_minibatches;
+  std::vector<std::vector<torch::Tensor>> a_perm(ppo.ppo_epochs), c_perm(ppo.ppo_epochs);
+  std::vector<int64_t> role_rows(n_roles, 0);
+  for (const common::MacroTransition* t : flat) ++role_rows[policy_->role_of(t->agent)];
+  for (int e = 0; e < ppo.ppo_epochs; ++e) {
+    a_perm[e].resize(n_roles);
+    c_perm[e].resize(n_critics);
+    for (int r = 0; r < n_roles; ++r) {
+      if (role_rows[r] > 0) a_perm[e][r] = torch::randperm(role_rows[r], impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
+    }
+    for (int c = 0; c < n_critics; ++c) {
+      if (c_old[c].defined()) c_perm[e][c] = torch::randperm(c_old[c].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
+    }
+  }
+
+  // a learner group agrees, in one all-reduce: the batch's env steps, episodes, transitions and
+  // cost; per role (rows, sum, sum of squares) of the advantages (and cost advantages); per
+  // epoch, minibatch and critic the same of the returns (ValueNorm)
+  const int n_signals = constrained ? 2 : 1;
+  const auto mb_range = [&](int64_t n, int mb) { return std::pair<int64_t, int64_t>(n * mb / n_mb, n * (mb + 1) / n_mb); };
+  std::vector<double> agreed;
+  const size_t kRoleStats = 4, kMbStats = kRoleStats + static_cast<size_t>(n_roles) * 3 * n_signals;
+  const auto mb_stat = [&](int signal, int e, int mb, int c) {
+    return kMbStats + ((static_cast<size_t>(signal) * ppo.ppo_epochs + e) * n_mb * n_critics + static_cast<size_t>(mb) * n_critics + c) * 3;
+  };
+  if (group_ != nullptr) {
+    const Clock::time_point t0 = Clock::now();
+    agreed.assign(mb_stat(n_signals, 0, 0, 0), 0.0);
+    agreed[0] = static_cast<double>(pending_env_steps_);
+    agreed[1] = static_cast<double>(pending_.size());
+    agreed[2] = static_cast<double>(pending_transitions_);
+    agreed[3] = cost_sum;
+    for (size_t i = 0; i < flat.size(); ++i) {
+      const size_t r = static_cast<size_t>(policy_->role_of(flat[i]->agent));
+      for (int sig = 0; sig < n_signals; ++sig) {
+        const double x = sig == 0 ? adv[i] : cost_adv[i];
+        double* a = &agreed[kRoleStats + (r * n_signals + sig) * 3];
+        a[0] += 1.0, a[1] += x, a[2] += x * x;
+      }
+    }
+    for (int sig = 0; sig < n_signals; ++sig) {
+      const std::vector<torch::Tensor>& rets = sig == 0 ? c_ret : cc_ret;
+      for (int e = 0; e < ppo.ppo_epochs; ++e) {
+        for (int c = 0; c < n_critics; ++c) {
+          if (!c_old[c].defined()) continue;
+          const int64_t* perm = c_perm[e][c].data_ptr<int64_t>();
+          const double* rv = rets[c].data_ptr<double>();
+          for (int mb = 0; mb < n_mb; ++mb) {
+            const auto [lo, hi] = mb_range(c_old[c].size(0), mb);
+            double* a = &agreed[mb_stat(sig, e, mb, c)];
+            for (int64_t k = lo; k < hi; ++k) a[0] += 1.0, a[1] += rv[perm[k]], a[2] += rv[perm[k]] * rv[perm[k]];
+          }
+        }
+      }
+    }
+    agreed = group_->SumDoubles(agreed);
+    st.allreduce_s += Since(t0);
+    st.batch_env_steps = std::llround(agreed[0]);
+    st.batch_episodes = std::llround(agreed[1]);
+    st.batch_transitions = std::llround(agreed[2]);
+    st.episode_cost = st.batch_episodes > 0 ? 0.5 * agreed[3] / static_cast<double>(st.batch_episodes) : 0.0;
+  }
+
+  // the multiplier follows the measured cost: a PID controller on the cost error (config.h);
+  // the integral term alone is projected gradient ascent on the Lagrangian
+  if (constrained) {
+    const double error = st.episode_cost - ppo.cost_limit;
+    lagrange_integral_ = std::max(0.0, lagrange_integral_ + ppo.lagrange_lr * error);
+    const double rise = lagrange_prev_cost_ >= 0.0 ? std::max(0.0, st.episode_cost - lagrange_prev_cost_) : 0.0;
+    lagrange_ = std::max(0.0, lagrange_integral_ + ppo.lagrange_kp * error + ppo.lagrange_kd * rise);
+    lagrange_prev_cost_ = st.episode_cost;
+  }
+  st.lagrange_multiplier = lagrange_;
+
+  // actor tensors per role
   std::vector<torch::Tensor> a_in(n_roles), a_act(n_roles), a_logp(n_roles), a_adv(n_roles);
   for (int r = 0; r < n_roles; ++r) {
     std::vector<const common::MacroTransition*> ts;
@@ -485,12 +677,19 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     a_logp[r] = lp;
     // reward and cost advantages are each standardized over the role's batch, then combined as
     // (A - lambda A_c) / (1 + lambda) (Ray et al. 2019; config.h); nothing is rescaled after it
-    const auto standardize = [&](torch::Tensor x) {
-      return ppo.advantage_norm && x.numel() > 1 ? (x - x.mean()) / (x.std() + 1e-5) : x;
+    // (in a group, with the mean and the unbiased std over every rank's rows of the role)
+    const auto standardize = [&](torch::Tensor x, int sig) {
+      if (!ppo.advantage_norm) return x;
+      if (group_ == nullptr) return x.numel() > 1 ? (x - x.mean()) / (x.std() + 1e-5) : x;
+      const double* a = &agreed[kRoleStats + (static_cast<size_t>(r) * n_signals + sig) * 3];
+      if (a[0] <= 1.0) return x;
+      const double mean = a[1] / a[0];
+      const double var = std::max(0.0, (a[2] - a[0] * mean * mean) / (a[0] - 1.0));
+      return (x - mean) / (std::sqrt(var) + 1e-5);
     };
-    torch::Tensor at = standardize(torch::tensor(rows_adv, torch::kFloat64));
+    torch::Tensor at = standardize(torch::tensor(rows_adv, torch::kFloat64), 0);
     if (constrained) {
-      const torch::Tensor ct = standardize(torch::tensor(rows_cost_adv, torch::kFloat64));
+      const torch::Tensor ct = standardize(torch::tensor(rows_cost_adv, torch::kFloat64), 1);
       at = (at - lagrange_ * ct) / (1.0 + lagrange_);
     }
     if (record != nullptr) {
@@ -499,10 +698,6 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     }
     a_adv[r] = at.to(torch::kFloat32);
   }
-  // critic tensors: old normalized values and raw returns
-  std::vector<torch::Tensor> c_old, c_ret, cc_old, cc_ret;
-  CriticTargets(critic_rows, values, ret, c_old, c_ret);
-  if (constrained) CriticTargets(critic_rows, cost_values, cost_ret, cc_old, cc_ret);
   st.assembly_s = Since(t_assembly);
 
   // PPO epochs over minibatches. Each network (every actor role, every critic, every cost
@@ -512,20 +707,29 @@ UpdateStats Learner::Update(UpdateRecord* record) {
   // bit for bit with any thread count. Figures are summed afterwards in (epoch, minibatch, chain)
   // order. With target_kl the chains meet after every epoch (its KL decides whether the next
   // runs); without, they run through all epochs with no barrier.
+  // In a group every rank runs every network's chain (a rank with no rows for one still joins
+  // its all-reduces), each network on a collective channel of its own (channel_of).
   std::vector<MinibatchTask> chains;  // actors first
   for (int r = 0; r < n_roles; ++r) {
-    if (a_in[r].defined()) chains.emplace_back(MinibatchTask::kActor, r);
+    if (a_in[r].defined() || group_ != nullptr) chains.emplace_back(MinibatchTask::kActor, r);
   }
   for (int c = 0; c < n_critics; ++c) {
-    if (!c_old[c].defined()) continue;
+    if (!c_old[c].defined() && group_ == nullptr) continue;
     chains.emplace_back(MinibatchTask::kCritic, c);
     if (constrained) chains.emplace_back(MinibatchTask::kCostCritic, c);
   }
-  const auto rows_of = [&](const MinibatchTask& t) {
-    return t.kind == MinibatchTask::kActor ? a_in[t.index].size(0) : c_old[t.index].size(0);
+  const auto rows_of = [&](const MinibatchTask& t) -> int64_t {
+    const torch::Tensor& x = t.kind == MinibatchTask::kActor ? a_in[t.index] : c_old[t.index];
+    return x.defined() ? x.size(0) : 0;
   };
-  const int n_mb = ppo.num_minibatches;
-  std::vector<std::vector<torch::Tensor>> a_perm(ppo.ppo_epochs), c_perm(ppo.ppo_epochs);
+  const auto channel_of = [&](const MinibatchTask& t) {
+    switch (t.kind) {
+      case MinibatchTask::kActor: return 1 + t.index;
+      case MinibatchTask::kCritic: return 1 + n_roles + t.index;
+      case MinibatchTask::kCostCritic: break;
+    }
+    return 1 + n_roles + n_critics + t.index;
+  };
   // results[(epoch * n_mb + mb) * chains + k]
   std::vector<MinibatchTask> results;
   results.reserve(static_cast<size_t>(ppo.ppo_epochs) * n_mb * chains.size());
@@ -536,23 +740,37 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     const bool actor = task.kind == MinibatchTask::kActor;
     const int64_t n = rows_of(task);
     const int64_t lo = n * mb / n_mb, hi = n * (mb + 1) / n_mb;
-    if (hi <= lo) return;
-    task.ran = true;
+    if (hi <= lo && group_ == nullptr) return;
     UpdateStats& ts = task.stats;
     if (!actor) {
       const int c = task.index;
-      const torch::Tensor idx = c_perm[epoch][c].slice(0, lo, hi);
-      const torch::Tensor in = critic_in[c].index_select(0, idx);
-      if (task.kind == MinibatchTask::kCritic) {
-        task.loss = CriticStep(impl_->critics[c], *impl_->critic_flat[c], value_norms_[c], ppo, in,
-                               c_old[c].index_select(0, idx), c_ret[c].index_select(0, idx), ts, &task.grad_norm);
-      } else {
-        task.loss = CriticStep(impl_->cost_critics[c], *impl_->cost_critic_flat[c], cost_value_norms_[c], ppo, in,
-                               cc_old[c].index_select(0, idx), cc_ret[c].index_select(0, idx), ts, &task.grad_norm);
+      const bool cost = task.kind == MinibatchTask::kCostCritic;
+      GroupStep gs;
+      if (group_ != nullptr) gs = GroupStep{group_, channel_of(task), &agreed[mb_stat(cost ? 1 : 0, epoch, mb, c)]};
+      torch::Tensor in, old_v, rets;
+      if (hi > lo) {
+        const torch::Tensor idx = c_perm[epoch][c].slice(0, lo, hi);
+        in = critic_in[c].index_select(0, idx);
+        old_v = (cost ? cc_old : c_old)[c].index_select(0, idx);
+        rets = (cost ? cc_ret : c_ret)[c].index_select(0, idx);
       }
+      task.loss = CriticStep(cost ? impl_->cost_critics[c] : impl_->critics[c],
+                             cost ? *impl_->cost_critic_flat[c] : *impl_->critic_flat[c],
+                             cost ? cost_value_norms_[c] : value_norms_[c], ppo, in, old_v, rets, ts, &task.grad_norm,
+                             group_ != nullptr ? &gs : nullptr, &task.ran);
       return;
     }
     const int r = task.index;
+    FlatAdam& opt = *impl_->actor_flat[r];
+    if (hi <= lo) {  // a group's rank without rows for this step: it takes the group's step
+      opt.ZeroGrad();
+      if (GroupAverage(opt, *group_, channel_of(task), 0.0, ts) > 0) {
+        opt.ClipGradNorm(ppo.max_grad_norm);
+        opt.Step();
+      }
+      return;
+    }
+    task.ran = true;
     const torch::Tensor idx = a_perm[epoch][r].slice(0, lo, hi);
     Clock::time_point t0 = Clock::now();
     const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
@@ -569,15 +787,17 @@ UpdateStats Learner::Update(UpdateRecord* record) {
     t0 = Clock::now();
     {
       RECORD_USER_SCOPE(kOptimizerScope);
-      impl_->actor_flat[r]->ZeroGrad();
+      opt.ZeroGrad();
     }
     loss.backward();
     ts.backward_s += Since(t0);
     t0 = Clock::now();
     {
       RECORD_USER_SCOPE(kOptimizerScope);
-      task.grad_norm = impl_->actor_flat[r]->ClipGradNorm(ppo.max_grad_norm);
-      impl_->actor_flat[r]->Step();
+      if (group_ == nullptr || GroupAverage(opt, *group_, channel_of(task), static_cast<double>(hi - lo), ts) > 0) {
+        task.grad_norm = opt.ClipGradNorm(ppo.max_grad_norm);
+        opt.Step();
+      }
     }
     ts.optimizer_s += Since(t0);
     task.loss = pl.loss.item<double>();
@@ -592,16 +812,6 @@ UpdateStats Learner::Update(UpdateRecord* record) {
   bool stopped = false;
   for (int first = 0; first < ppo.ppo_epochs && !stopped;) {
     const int last = per_epoch ? first + 1 : ppo.ppo_epochs;  // epochs [first, last) of this stage
-    for (int e = first; e < last; ++e) {  // the same draws, in the same order, either way
-      a_perm[e].resize(n_roles);
-      c_perm[e].resize(n_critics);
-      for (int r = 0; r < n_roles; ++r) {
-        if (a_in[r].defined()) a_perm[e][r] = torch::randperm(a_in[r].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
-      }
-      for (int c = 0; c < n_critics; ++c) {
-        if (c_old[c].defined()) c_perm[e][c] = torch::randperm(c_old[c].size(0), impl_->shuffle_gen, torch::TensorOptions().dtype(torch::kLong));
-      }
-    }
     const int64_t steps = static_cast<int64_t>(last - first) * n_mb;
     std::vector<double> step_rows;
     for (const MinibatchTask& t : chains) step_rows.push_back(static_cast<double>(rows_of(t)) / n_mb);
@@ -621,6 +831,7 @@ UpdateStats Learner::Update(UpdateRecord* record) {
           st.forward_s += task.stats.forward_s;
           st.backward_s += task.stats.backward_s;
           st.optimizer_s += task.stats.optimizer_s;
+          st.allreduce_s += task.stats.allreduce_s;
           switch (task.kind) {
             case MinibatchTask::kActor:
               st.actor_grad_norm = task.grad_norm;
@@ -642,9 +853,15 @@ UpdateStats Learner::Update(UpdateRecord* record) {
         }
       }
       // early stop: this epoch moved the policy further than target_kl from the behaviour policy
-      if (per_epoch && n_terms > terms_before && (sum_kl - kl_before) / (n_terms - terms_before) > ppo.target_kl) {
-        stopped = true;
+      // (in a group: the mean over every rank's minibatches, so all ranks stop together)
+      double epoch_kl = sum_kl - kl_before, epoch_terms = n_terms - terms_before;
+      if (per_epoch && group_ != nullptr) {
+        const Clock::time_point t0 = Clock::now();
+        const std::vector<double> g = group_->SumDoubles({epoch_kl, epoch_terms});
+        st.allreduce_s += Since(t0);
+        epoch_kl = g[0], epoch_terms = g[1];
       }
+      if (per_epoch && epoch_terms > 0 && epoch_kl / epoch_terms > ppo.target_kl) stopped = true;
     }
     first = last;
   }
@@ -658,7 +875,12 @@ UpdateStats Learner::Update(UpdateRecord* record) {
   st.critic_lr = ppo.critic_lr * lr_scale;
   st.entropy_coef = entropy_coef;
 
-  // consume the batch, bump the version
+  // consume the batch, bump the version (a group's counters count every rank's batch)
+  if (group_ != nullptr) {
+    counters_.env_steps += st.batch_env_steps - pending_env_steps_;
+    counters_.episodes += st.batch_episodes - static_cast<int64_t>(pending_.size());
+    counters_.transitions += st.batch_transitions - pending_transitions_;
+  }
   counters_.transitions += pending_transitions_;
   ++counters_.updates;
   ++counters_.version;

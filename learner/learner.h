@@ -19,6 +19,8 @@
 
 namespace macmappo::learner {
 
+class LearnerGroup;
+
 // Diagnostics of one update.
 struct UpdateStats {
   int64_t update = 0;            // updates done, this one included
@@ -38,6 +40,7 @@ struct UpdateStats {
   int64_t batch_episodes = 0;
   double policy_lag_min = 0, policy_lag_mean = 0, policy_lag_max = 0;
   double assembly_s = 0, forward_s = 0, backward_s = 0, optimizer_s = 0;  // time shares [s]
+  double allreduce_s = 0;  // learner group: thread time in collectives (inside the shares above too)
 };
 
 // What one update computed for each transition of its batch (for tests and diagnostics), filled
@@ -81,7 +84,8 @@ class Learner {
   // dropped whole (GAE needs whole trajectories) and counted. Returns the transitions accepted.
   // Throws std::invalid_argument when a transition does not fit the task.
   int AddEpisode(std::span<const common::MacroTransition> transitions, int env_steps);
-  // The batch the next update waits for (in batch_unit): batch_size, or with batch_size_end the
+  // The batch the next update waits for (in batch_unit; in a learner group of W, this rank's
+  // share: the group's batch / W, rounded up): batch_size, or with batch_size_end the
   // linear ramp at the env steps trained before the pending episodes; in env steps, the rest of
   // the env-steps budget (schedule_env_steps) once less than half a batch would be left after
   // it, so the last batch ends at the budget.
@@ -111,6 +115,24 @@ class Learner {
   // The actors (role order) for in-process inference or evaluation.
   common::PolicyBank& policy() { return *policy_; }
 
+  // Makes this learner one rank of `group` (which must outlive it): opens a collective channel
+  // per network and takes rank 0's whole training state (weights, optimizer moments and steps,
+  // ValueNorms, the multiplier, counters), so every rank starts the same. Every rank calls it
+  // once, before its first episode (rank 0 after LoadFrom when resuming). From then on every
+  // update averages each network's gradients over the ranks every minibatch step (weighted by
+  // the rows each rank had), agrees ValueNorm statistics, advantage normalization, the episode
+  // cost, target_kl stopping and the env-step counters, so the weights stay bit-identical and
+  // counters() are the group's (env steps, episodes, transitions summed over ranks). Throws
+  // GroupError (group.h) when a rank is lost; an update that fails so is undone first.
+  void JoinGroup(LearnerGroup* group);
+  LearnerGroup* group() const { return group_; }
+  // Removes the pending episodes from the counters and drops them; returns the transitions
+  // dropped (a group's final checkpoint holds only what the group trained on).
+  int64_t DiscardPending();
+  // FNV-1a over the bytes of every network's parameters (actors, critics, cost critics): the
+  // same on every rank of a group after every update.
+  uint64_t WeightsChecksum();
+
   // Writes a checkpoint into the new directory `dir` (must not exist): actors, critics,
   // optimizers, ValueNorms, counters, config, task and the shuffling RNG (checkpoint.cc).
   void SaveTo(const std::string& dir);
@@ -125,6 +147,8 @@ class Learner {
   LearnerCounters counters_;
   std::unique_ptr<common::PolicyBank> policy_;
   std::unique_ptr<Impl> impl_;
+  LearnerGroup* group_ = nullptr;
+  UpdateStats UpdateStep(UpdateRecord* record);
   std::vector<ValueNorm> value_norms_;  // one per critic
   std::vector<ValueNorm> cost_value_norms_;  // one per cost critic (cost_limit set)
   double lagrange_ = 0.0;           // the multiplier the next update uses

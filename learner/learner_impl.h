@@ -23,6 +23,15 @@ struct Learner::Impl {
   // update steps through these, checkpoints save and load the optimizers above
   std::vector<std::unique_ptr<FlatAdam>> actor_flat, critic_flat, cost_critic_flat;
   at::Generator shuffle_gen;                                      // minibatch permutations
+
+  // every network's optimizer: actors (role order), critics, cost critics
+  std::vector<FlatAdam*> all_flat() const {
+    std::vector<FlatAdam*> out;
+    for (const auto* list : {&actor_flat, &critic_flat, &cost_critic_flat}) {
+      for (const auto& f : *list) out.push_back(f.get());
+    }
+    return out;
+  }
 };
 
 }  // namespace macmappo::learner

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/build_info.h"
 #include "common/codec.h"
 #include "learner/checkpoint.h"
 #include "learner/event_writer.h"
@@ -107,6 +108,20 @@ std::string Fmt(double x) {
   return buf;
 }
 
+// What every rank of a learner group must share: the build, the task and the training config.
+common::KeyValues GroupIdentity(const common::TaskSpec& task, const common::KeyValues& run_config) {
+  common::KeyValues id = run_config;
+  id["(build)"] = common::BuildVersion();
+  std::string t = task.scenario + "/" + task.mode + " state " + std::to_string(task.state_dim);
+  for (const common::AgentTaskSpec& a : task.agents) {
+    t += " " + a.name + ":" + a.role + ":" + std::to_string(a.obs_dim) + ":" + std::to_string(a.action_dim());
+  }
+  id["(task)"] = t;
+  return id;
+}
+
+constexpr uint64_t kRankSeedStride = 1ULL << 32;  // rank r's workers: base_seed + r x stride
+
 }  // namespace
 
 int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
@@ -121,12 +136,26 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   scheduled.schedule_env_steps = sc.env_steps_budget;
   Learner learner(task, scheduled);
   SetCheckpointRunConfig(learner, sc.run_config);
-  if (sc.resume) {
+  const bool grouped = sc.group.enabled();
+  const int rank = grouped ? sc.group.rank : 0;
+  const bool writer = rank == 0;  // rank 0 writes the run's record
+  std::unique_ptr<LearnerGroup> group;
+  if (grouped) {
+    spdlog::info("learner: rank {} of a group of {} at {}", rank, sc.group.size, sc.group.address);
+    group = std::make_unique<LearnerGroup>(sc.group, GroupIdentity(task, sc.run_config), sc.on_group_bound);
+  }
+  if (sc.resume && writer) {
     const std::string path = ResolveCheckpoint(sc.run_dir);
     learner.LoadFrom(path);
     spdlog::info("learner: resumed from {} (update {}, {} env steps, version {})", path,
                  learner.counters().updates, learner.counters().env_steps, learner.counters().version);
   }
+  if (group) {
+    learner.JoinGroup(group.get());
+    spdlog::info("learner group: rank {} holds rank 0's state: update {}, {} env steps, weights {:016x}", rank,
+                 learner.counters().updates, learner.counters().env_steps, learner.WeightsChecksum());
+  }
+  const int64_t env_steps_start = learner.counters().env_steps;
   common::LearnerTransport transport(sc.bind, sc.transport);
   spdlog::info("learner: bound {} (rollouts), +1 weights, +2 requests; run dir {}", transport.bound_address(),
                sc.run_dir);
@@ -135,8 +164,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   // metrics.csv (appended on resume)
   const fs::path metrics_path = fs::path(sc.run_dir) / "metrics.csv";
   const bool new_metrics = !fs::exists(metrics_path) || !sc.resume;
-  std::ofstream metrics(metrics_path, new_metrics ? std::ios::trunc : std::ios::app);
-  if (new_metrics) {
+  std::ofstream metrics;
+  if (writer) metrics.open(metrics_path, new_metrics ? std::ios::trunc : std::ios::app);
+  if (writer && new_metrics) {
     metrics << "update,version,env_steps,episodes,train_return,eval_return,team_return,eval_team_return,"
                "cost,collisions,macro_actions_per_episode,episode_length,env_steps_per_second,"
                "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
@@ -145,7 +175,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "entropy_coef,eval_env_steps,macro_duration_mean\n";
   }
 
-  EventWriter events(sc.run_dir);
+  std::unique_ptr<EventWriter> events = writer ? std::make_unique<EventWriter>(sc.run_dir) : nullptr;
   std::map<int, WorkerAccount> workers;
   // a random id per process start, so workers notice a restarted learner and register again
   const uint64_t learner_id = std::random_device{}() * 4294967296ULL + std::random_device{}();
@@ -194,6 +224,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   double last_eval_return = std::nan(""), last_eval_team = std::nan("");
   int64_t last_eval_env_steps = -1;
   int64_t used = 0;
+  int64_t env_steps_trained = 0;  // this rank's own batches
 
   const Clock::time_point start = Clock::now();
   const auto now_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
@@ -210,9 +241,10 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   bool draining = false;
 
   const auto budget_reached = [&]() -> std::string {
-    if (sc.env_steps_budget > 0 && std::max(learner.counters().env_steps, res.env_steps) >= sc.env_steps_budget) {
-      return "env-steps budget";
-    }
+    // a group counts what the group trained on (the same on every rank after every update)
+    const int64_t steps = grouped ? learner.counters().env_steps - learner.pending_env_steps()
+                                  : std::max(learner.counters().env_steps, res.env_steps);
+    if (sc.env_steps_budget > 0 && steps >= sc.env_steps_budget) return "env-steps budget";
     if (sc.updates_budget > 0 && learner.counters().updates >= sc.updates_budget) return "updates budget";
     if (sc.wall_clock_s > 0 && now_s() >= sc.wall_clock_s) return "wall-clock budget";
     if (stop != nullptr && stop->load()) return "interrupted";
@@ -238,7 +270,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         next_worker_id = std::max(next_worker_id, r.worker_id + 1);
         r.run_config = sc.worker_config;
         r.num_envs = sc.num_envs_per_worker;
-        r.base_seed = sc.base_seed;
+        r.base_seed = sc.base_seed + static_cast<uint64_t>(rank) * kRankSeedStride;
         r.env_steps_per_version = sc.env_steps_per_version;
         r.learner_id = learner_id;
       }
@@ -356,9 +388,16 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
   };
 
+  // a group stops together: a rank that wants to stop says so at the next update, which every
+  // rank enters (ready or stopping), and all stop when any said it
+  std::string local_stop;
   while (true) {
-    stop_reason = budget_reached();
-    if (!stop_reason.empty()) break;
+    if (!grouped) {
+      stop_reason = budget_reached();
+      if (!stop_reason.empty()) break;
+    } else if (local_stop.empty()) {
+      local_stop = budget_reached();
+    }
     // receive until a batch is ready (or briefly idle)
     const common::LearnerTransport::Incoming in = transport.Poll(std::chrono::milliseconds(50));
     if (in.kind == common::LearnerTransport::Kind::kRequest) handle_request(in.bytes);
@@ -400,12 +439,38 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         }
       }
     }
-    if (!learner.ReadyToUpdate()) continue;
+    if (!learner.ReadyToUpdate() && (!grouped || local_stop.empty())) continue;
 
     // update, broadcast, log
     const Clock::time_point t0 = Clock::now();
-    const UpdateStats st = learner.Update();
-    used += st.batch_transitions;
+    const int64_t local_transitions = learner.pending_transitions(), local_env_steps = learner.pending_env_steps();
+    UpdateStats st;
+    if (grouped) {
+      try {
+        std::vector<double> wants(static_cast<size_t>(sc.group.size), 0.0);
+        wants[static_cast<size_t>(rank)] = local_stop.empty() ? 0.0 : 1.0;
+        wants = group->SumDoubles(wants);
+        std::vector<std::string> who;
+        for (size_t r = 0; r < wants.size(); ++r) {
+          if (wants[r] > 0) who.push_back(std::to_string(r));
+        }
+        if (!who.empty()) {
+          stop_reason = !local_stop.empty() ? local_stop : "rank " + common::Join(who) + " stopped";
+          break;
+        }
+        st = learner.Update();
+      } catch (const GroupError& e) {
+        res.group_error = e.what();
+        stop_reason = "lost a rank of the learner group";
+        spdlog::error("{}", e.what());
+        break;
+      }
+    } else {
+      st = learner.Update();
+    }
+    used += local_transitions;
+    env_steps_trained += local_env_steps;
+    res.allreduce_s += st.allreduce_s;
     const double update_s = std::chrono::duration<double>(Clock::now() - t0).count();
     ++res.updates;
     res.update_s += update_s;
@@ -413,7 +478,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     res.forward_s += st.forward_s;
     res.backward_s += st.backward_s;
     res.optimizer_s += st.optimizer_s;
-    if (next_eval_at >= 0 && learner.counters().episodes >= next_eval_at) {
+    if (writer && next_eval_at >= 0 && learner.counters().episodes >= next_eval_at) {
       ++eval_round;
       next_eval_at += sc.eval_every_episodes;
       // the weights this round evaluates were trained on what the learner has taken in so far
@@ -442,6 +507,14 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         config.ppo.constrained() ? fmt::format(" | ep cost {:.3f} lambda {:.3f}", st.episode_cost, st.lagrange_multiplier)
                                  : std::string(),
         std::isnan(eta) ? std::string("?") : Fmt(eta) + " s");
+    if (grouped) {
+      spdlog::info("learner group: rank {} update {} weights {:016x} (all-reduce {:.3f} s of {:.3f} s)", rank, st.update,
+                   learner.WeightsChecksum(), st.allreduce_s, update_s);
+    }
+    if (!writer) {  // rank 0 writes the record
+      for (auto* v : {&ep_returns, &ep_team, &ep_costs, &ep_collisions, &ep_macros, &ep_lengths, &ep_durations}) v->clear();
+      continue;
+    }
     metrics << st.update << ',' << st.version << ',' << learner.counters().env_steps << ','
             << learner.counters().episodes << ',' << Fmt(Mean(ep_returns)) << ',' << Fmt(last_eval_return) << ','
             << Fmt(Mean(ep_team)) << ',' << Fmt(last_eval_team) << ',' << Fmt(Mean(ep_costs)) << ','
@@ -460,7 +533,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;
     const auto scalar = [&](const char* tag, double v, int64_t at_step = -1) {
-      if (!std::isnan(v)) events.AddScalar(tag, v, at_step >= 0 ? at_step : x);
+      if (!std::isnan(v)) events->AddScalar(tag, v, at_step >= 0 ? at_step : x);
     };
     scalar("train/return", Mean(ep_returns));
     scalar("train/team_return", Mean(ep_team));
@@ -489,7 +562,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     scalar("perf/env_steps_per_second", r10);
     scalar("perf/policy_lag_mean", st.policy_lag_mean);
     scalar("perf/update_seconds", update_s);
-    events.Flush();
+    events->Flush();
     ep_returns.clear();
     ep_team.clear();
     ep_costs.clear();
@@ -508,8 +581,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   // stop: final checkpoint, tell the workers, collect their goodbyes for the accounting
   spdlog::info("learner: stopping ({}) at update {}, {} env steps", stop_reason, learner.counters().updates,
                learner.counters().env_steps);
-  const std::string final_ckpt = WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
-  spdlog::info("learner: final checkpoint {}", final_ckpt);
+  // a group's checkpoint holds what the group trained on: every rank's pending batch is dropped
+  const int64_t discarded = grouped ? learner.DiscardPending() : 0;
+  if (writer) {
+    const std::string final_ckpt = WriteCheckpoint(learner, ckpt_dir.string(), config.keep_checkpoints);
+    spdlog::info("learner: final checkpoint {}", final_ckpt);
+  }
   draining = true;
   const Clock::time_point drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(sc.drain_s));
   Clock::time_point last_stop = Clock::time_point{};
@@ -556,7 +633,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                   {"dropped_stale", total.dropped_stale}, {"dropped_invalid", total.dropped_invalid},
                   {"dropped_incomplete", total.dropped_incomplete}, {"invalid_messages", total.invalid_messages},
                   {"dropped_buffer", total.dropped_buffer},
-                  {"used", used}, {"pending_unused", learner.pending_transitions()},
+                  {"used", used}, {"pending_unused", discarded + learner.pending_transitions()},
                   {"unused_at_stop", total.unused_at_stop}};
   report_transport();
   acc["transport"] = {{"connections", peers.connections}, {"auth_denied", peers.auth_denied},
@@ -565,13 +642,59 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   acc["env_steps"] = learner.counters().env_steps;
   acc["updates"] = learner.counters().updates;
   acc["version"] = learner.counters().version;
-  std::ofstream(fs::path(sc.run_dir) / "accounting.json") << acc.dump(1) << '\n';
+  if (grouped) {
+    // what this rank's own batches held: the ranks' sum is the group's env steps since the start
+    acc["env_steps_trained"] = env_steps_trained;
+    acc["env_steps_start"] = env_steps_start;
+    acc["rank"] = rank;
+    if (!res.group_error.empty()) acc["group_error"] = res.group_error;
+    const std::vector<std::string> all =
+        res.group_error.empty() ? group->GatherStrings("accounting", acc.dump(), sc.group.timeout_s)
+                                : std::vector<std::string>{acc.dump()};
+    if (writer) {
+      // rank 0's record: every rank's accounting, their totals summed, the group's counters
+      nlohmann::json g;
+      g["group_size"] = sc.group.size;
+      g["env_steps"] = learner.counters().env_steps;
+      g["env_steps_start"] = env_steps_start;
+      g["updates"] = learner.counters().updates;
+      g["version"] = learner.counters().version;
+      if (!res.group_error.empty()) g["group_error"] = res.group_error;
+      nlohmann::json sum = nlohmann::json::object();
+      int64_t trained = 0;
+      std::vector<int> missing;
+      for (size_t r = 0; r < all.size(); ++r) {
+        if (all[r].empty()) {
+          if (res.group_error.empty()) missing.push_back(static_cast<int>(r));
+          continue;
+        }
+        const nlohmann::json j = nlohmann::json::parse(all[r]);
+        g["ranks"][std::to_string(r)] = j;
+        for (const auto& [k, v] : j["total"].items()) sum[k] = sum.value(k, int64_t{0}) + v.get<int64_t>();
+        for (const auto& [id, w] : j["workers"].items()) g["workers"][std::to_string(r) + ":" + id] = w;
+        trained += j["env_steps_trained"].get<int64_t>();
+      }
+      if (!res.group_error.empty() && all.size() == 1) {
+        for (int r = 1; r < sc.group.size; ++r) missing.push_back(r);
+      }
+      g["total"] = sum;
+      g["env_steps_trained"] = trained;
+      if (!missing.empty()) g["ranks_missing"] = missing;
+      acc = g;
+    }
+  }
+  if (writer) std::ofstream(fs::path(sc.run_dir) / "accounting.json") << acc.dump(1) << '\n';
   // every created transition ends as exactly one of these
   spdlog::info("learner: accounting: created {} = used {} + stale {} + invalid {} + incomplete {} + full buffer {} + "
                "unused at the stop {} (sent {}, received {}, accepted {})",
                total.created, used, total.dropped_stale, total.dropped_invalid, total.dropped_incomplete,
                total.dropped_buffer, total.unused_at_stop + learner.pending_transitions(), total.sent, total.received,
                total.accepted);
+  if (!res.group_error.empty()) {
+    spdlog::error("learner: stopped because the group lost a rank{}; restart the whole group with --resume",
+                  writer ? " (rank 0 wrote a checkpoint of the last complete update)" : "");
+    return 1;
+  }
   return 0;
 }
 

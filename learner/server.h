@@ -15,6 +15,7 @@
 #include "common/task_spec.h"
 #include "common/transport.h"
 #include "learner/config.h"
+#include "learner/group.h"
 
 namespace macmappo::learner {
 
@@ -40,6 +41,13 @@ struct ServerConfig {
   // called once on the server's thread with the address bound (a tcp:// port 0 resolved), before
   // the first on_tick; may be empty
   std::function<void(const std::string&)> on_bound;
+  // a learner group (group.enabled(): size > 1): this server is one rank; rank 0 writes the run's
+  // record (metrics.csv, events, checkpoints, accounting.json with every rank's counts), the other
+  // ranks write nothing; their workers get seeds of their own (base_seed + rank x 2^32)
+  GroupConfig group;
+  // called once with the group address (its port bound) when rank 0 serves the group's store,
+  // before it waits for the other ranks (e.g. to start them); may be empty
+  std::function<void(const std::string&)> on_group_bound;
 };
 
 // What a run measured (for `macmappo bench pipeline`).
@@ -50,11 +58,14 @@ struct ServerResult {
   int64_t updates = 0;
   double update_s = 0.0;          // total time in updates [s]
   double assembly_s = 0.0, forward_s = 0.0, backward_s = 0.0, optimizer_s = 0.0;
+  double allreduce_s = 0.0;       // learner group: thread time in collectives
+  std::string group_error;        // learner group: why the group stopped early (a lost rank); "" if not
 };
 
 // Runs until a budget is reached or `stop` becomes true (then a final checkpoint is written).
 // `on_tick` (may be empty) is called about every 100 ms on this thread, e.g. to restart dead
-// local workers. Returns 0 on a normal stop. Throws std::runtime_error on setup failures (bind,
+// local workers. Returns 0 on a normal stop, 1 when a learner group lost a rank (the survivors
+// stop; rank 0 first writes a checkpoint of the last complete update). Throws std::runtime_error on setup failures (bind,
 // unreadable checkpoint for --resume).
 int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                      const ServerConfig& server, const std::function<void()>& on_tick,

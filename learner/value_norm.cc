@@ -19,8 +19,12 @@ void ValueNorm::Update(std::span<const double> x) {
     sum_sq += v * v;
   }
   const double n = static_cast<double>(x.size());
-  running_mean = running_mean * beta + (sum / n) * (1.0 - beta);
-  running_mean_sq = running_mean_sq * beta + (sum_sq / n) * (1.0 - beta);
+  UpdateMoments(sum / n, sum_sq / n);
+}
+
+void ValueNorm::UpdateMoments(double mean, double mean_sq) {
+  running_mean = running_mean * beta + mean * (1.0 - beta);
+  running_mean_sq = running_mean_sq * beta + mean_sq * (1.0 - beta);
   debiasing_term = debiasing_term * beta + 1.0 * (1.0 - beta);
 }
 

@@ -15,6 +15,8 @@ class ValueNorm {
   // Folds a batch into the running statistics:
   // m = beta m + (1 - beta) mean(x); m2 = beta m2 + (1 - beta) mean(x^2); d = beta d + (1 - beta).
   void Update(std::span<const double> x);
+  // The same fold from a batch's mean and mean of squares (a learner group's, summed over ranks).
+  void UpdateMoments(double mean, double mean_sq);
   // Debiased mean m / max(d, 1e-5).
   double mean() const;
   // Debiased variance max(m2 / max(d, 1e-5) - mean^2, 1e-2).

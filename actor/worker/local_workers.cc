@@ -1,5 +1,7 @@
 #include "actor/worker/local_workers.h"
 
+#include <sys/prctl.h>
+
 #include <signal.h>
 #include <sys/wait.h>
 #include <spdlog/spdlog.h>
@@ -127,6 +129,7 @@ void LocalWorkers::StopAll() {
 void LocalWorkers::Start(int id) {
   const pid_t pid = ::fork();
   if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // a local worker does not outlive its owner
     const std::string wid = std::to_string(id);
     std::vector<const char*> argv = {"macmappo-worker", "--connect", connect_.c_str()};
     if (numbered_) {

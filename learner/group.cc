@@ -1,0 +1,333 @@
+#include "learner/group.h"
+
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <spdlog/spdlog.h>
+#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
+#include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
+#include <torch/csrc/distributed/c10d/TCPStore.hpp>
+
+#include <chrono>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+namespace macmappo::learner {
+namespace {
+
+using Ms = std::chrono::milliseconds;
+constexpr auto kHeartbeatPeriod = Ms(500);
+
+Ms ToMs(double s) { return Ms(static_cast<int64_t>(s * 1000.0)); }
+
+// The first line of an exception's message (c10::Error carries a backtrace after it).
+std::string Brief(const std::exception& e) {
+  const auto* c = dynamic_cast<const c10::Error*>(&e);
+  std::string s = c != nullptr ? c->what_without_backtrace() : e.what();
+  if (const size_t nl = s.find('\n'); nl != std::string::npos) s.resize(nl);
+  return s;
+}
+
+std::vector<uint8_t> Bytes(const std::string& s) { return std::vector<uint8_t>(s.begin(), s.end()); }
+std::string String(const std::vector<uint8_t>& b) { return std::string(b.begin(), b.end()); }
+
+// tcp://HOST:PORT -> (HOST, PORT); throws std::invalid_argument
+std::pair<std::string, int> ParseAddress(const std::string& a) {
+  const std::string bad = "--group '" + a + "': expected tcp://HOST:PORT (rank 0's host and a port for the group's store)";
+  if (a.rfind("tcp://", 0) != 0) throw std::invalid_argument(bad);
+  const std::string rest = a.substr(6);
+  const size_t colon = rest.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == rest.size()) throw std::invalid_argument(bad);
+  std::string host = rest.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  const std::string port = rest.substr(colon + 1);
+  if (port.find_first_not_of("0123456789") != std::string::npos || port.size() > 5) throw std::invalid_argument(bad);
+  const int p = std::stoi(port);
+  if (p > 65535) throw std::invalid_argument(bad);
+  return {host, p};
+}
+
+// This machine's address on the route to host:port (the interface Gloo listens on for its peers).
+std::string LocalAddressTowards(const std::string& host, int port) {
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* res = nullptr;
+  if (getaddrinfo(host.c_str(), std::to_string(port == 0 ? 9 : port).c_str(), &hints, &res) != 0 || res == nullptr) {
+    throw std::invalid_argument("--group: cannot resolve host '" + host + "'");
+  }
+  std::string out = "127.0.0.1";
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd >= 0) {
+    if (connect(fd, res->ai_addr, res->ai_addrlen) == 0) {  // UDP: no packet, only the route
+      sockaddr_in local{};
+      socklen_t len = sizeof(local);
+      char buf[INET_ADDRSTRLEN];
+      if (getsockname(fd, reinterpret_cast<sockaddr*>(&local), &len) == 0 &&
+          inet_ntop(AF_INET, &local.sin_addr, buf, sizeof(buf)) != nullptr) {
+        out = buf;
+      }
+    }
+    close(fd);
+  }
+  freeaddrinfo(res);
+  return out;
+}
+
+c10::intrusive_ptr<c10d::TCPStore> Connect(const std::string& host, int port, Ms timeout) {
+  c10d::TCPStoreOptions o;
+  o.port = static_cast<uint16_t>(port);
+  o.isServer = false;
+  o.waitWorkers = false;
+  o.timeout = timeout;
+  return c10::make_intrusive<c10d::TCPStore>(host, o);
+}
+
+}  // namespace
+
+void ValidateGroupConfig(const GroupConfig& g) {
+  if (g.size < 1 || g.size > 1024) {
+    throw std::invalid_argument("--group-size " + std::to_string(g.size) + ": allowed 1 to 1024");
+  }
+  if (g.rank < 0 || g.rank >= g.size) {
+    throw std::invalid_argument("--rank " + std::to_string(g.rank) + ": allowed 0 to --group-size - 1 (" +
+                                std::to_string(g.size - 1) + ")");
+  }
+  if (!(g.timeout_s >= 1.0 && g.timeout_s <= 86400.0)) {
+    throw std::invalid_argument("--group-timeout " + std::to_string(g.timeout_s) + ": allowed 1 to 86400 s");
+  }
+  if (!g.enabled()) return;
+  const auto [host, port] = ParseAddress(g.address);
+  if (port == 0 && g.rank != 0) {
+    throw std::invalid_argument("--group " + g.address + ": port 0 (any free port) is for rank 0 only; give the "
+                                "other ranks the port rank 0 logged");
+  }
+}
+
+LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& identity,
+                           const std::function<void(const std::string&)>& on_bound)
+    : config_(config) {
+  ValidateGroupConfig(config_);
+  std::tie(host_, port_) = ParseAddress(config_.address);
+  local_ip_ = LocalAddressTowards(host_, port_);
+  const Ms timeout = ToMs(config_.timeout_s);
+  try {
+    if (config_.rank == 0) {
+      c10d::TCPStoreOptions o;
+      o.port = static_cast<uint16_t>(port_);
+      o.isServer = true;
+      o.waitWorkers = false;
+      o.timeout = timeout;
+      auto s = c10::make_intrusive<c10d::TCPStore>(host_, o);
+      port_ = s->getPort();
+      store_ = s;
+    } else {
+      store_ = Connect(host_, port_, timeout);
+    }
+  } catch (const std::exception& e) {
+    throw GroupError(config_.rank == 0 ? "learner group: rank 0 cannot serve the group's store on " + config_.address +
+                                             ": " + Brief(e)
+                                       : "learner group: cannot reach rank 0's store at " + config_.address +
+                                             " within " + std::to_string(static_cast<int>(config_.timeout_s)) +
+                                             " s: " + Brief(e),
+                     0);
+  }
+  address_ = "tcp://" + (host_.find(':') != std::string::npos ? "[" + host_ + "]" : host_) + ":" + std::to_string(port_);
+  if (config_.rank == 0) {
+    spdlog::info("learner group: rank 0 serves the group's store at {}; waiting for {} more rank(s)", address_,
+                 config_.size - 1);
+    if (on_bound) on_bound(address_);
+  }
+  const std::string me = std::to_string(config_.rank);
+  try {
+    if (store_->add("joined/" + me, 1) > 1) {
+      throw std::invalid_argument("learner group: rank " + me + " joined twice (give every process its own --rank)");
+    }
+    store_->set("id/" + me, Bytes(nlohmann::json(identity).dump()));
+    if (config_.rank == 0) {
+      std::string refused;
+      for (int r = 1; r < config_.size; ++r) {
+        const std::string key = "id/" + std::to_string(r);
+        try {
+          store_->wait({key}, timeout);
+        } catch (const std::exception& e) {
+          throw GroupError("learner group: rank " + std::to_string(r) + " did not join within " +
+                               std::to_string(static_cast<int>(config_.timeout_s)) + " s (--group-timeout)",
+                           r);
+        }
+        const common::KeyValues theirs = nlohmann::json::parse(String(store_->get(key))).get<common::KeyValues>();
+        std::vector<std::string> diff;
+        common::KeyValues all = identity;
+        all.insert(theirs.begin(), theirs.end());
+        for (const auto& [k, unused] : all) {
+          const auto a = identity.find(k), b = theirs.find(k);
+          const std::string va = a == identity.end() ? "(unset)" : a->second;
+          const std::string vb = b == theirs.end() ? "(unset)" : b->second;
+          if (va != vb) diff.push_back(k + ": rank " + std::to_string(r) + " has '" + vb + "', rank 0 has '" + va + "'");
+        }
+        const std::string verdict =
+            diff.empty() ? "ok" : "learner group: rank " + std::to_string(r) + " refused, it differs from rank 0 in " + common::Join(diff);
+        if (!diff.empty() && refused.empty()) refused = verdict;
+        store_->set("verdict/" + std::to_string(r), Bytes(verdict));
+      }
+      if (!refused.empty()) throw std::invalid_argument(refused);
+    } else {
+      store_->wait({"verdict/" + me}, timeout);
+      const std::string verdict = String(store_->get("verdict/" + me));
+      if (verdict != "ok") throw std::invalid_argument(verdict);
+    }
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const GroupError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw GroupError("learner group: joining failed: " + Brief(e), config_.rank == 0 ? -1 : 0);
+  }
+  heartbeat_ = std::thread([this] { Heartbeat(); });
+  spdlog::info("learner group: rank {} of {} joined at {} (collectives on {}, timeout {:.0f} s)", config_.rank,
+               config_.size, address_, local_ip_, config_.timeout_s);
+}
+
+LearnerGroup::~LearnerGroup() {
+  {
+    std::lock_guard<std::mutex> lock(hb_mu_);
+    hb_stop_ = true;
+  }
+  hb_cv_.notify_all();
+  if (heartbeat_.joinable()) heartbeat_.join();
+  channels_.clear();
+  store_.reset();
+}
+
+void LearnerGroup::Heartbeat() {
+  c10::intrusive_ptr<c10d::TCPStore> s;
+  try {
+    s = Connect(config_.rank == 0 ? "127.0.0.1" : host_, port_, Ms(5000));
+  } catch (const std::exception&) {
+    return;  // the store is gone: the main thread's next collective finds out
+  }
+  const std::string key = "hb/" + std::to_string(config_.rank);
+  std::unique_lock<std::mutex> lock(hb_mu_);
+  while (!hb_stop_) {
+    lock.unlock();
+    try {
+      s->add(key, 1);
+    } catch (const std::exception&) {
+      return;
+    }
+    lock.lock();
+    hb_cv_.wait_for(lock, kHeartbeatPeriod, [this] { return hb_stop_; });
+  }
+}
+
+std::vector<int> LearnerGroup::LostRanks() {
+  std::vector<int> lost;
+  try {
+    auto s = Connect(config_.rank == 0 ? "127.0.0.1" : host_, port_, Ms(3000));
+    std::vector<int64_t> before(config_.size);
+    for (int r = 0; r < config_.size; ++r) before[r] = s->add("hb/" + std::to_string(r), 0);
+    // a live rank beats every kHeartbeatPeriod: five periods without one is a lost rank
+    std::this_thread::sleep_for(kHeartbeatPeriod * 5);
+    for (int r = 0; r < config_.size; ++r) {
+      if (r != config_.rank && s->add("hb/" + std::to_string(r), 0) == before[r]) lost.push_back(r);
+    }
+  } catch (const std::exception&) {
+    if (config_.rank != 0) lost.push_back(0);  // the store lives in rank 0
+  }
+  return lost;
+}
+
+void LearnerGroup::Fail(const std::string& what, const std::exception& e) {
+  std::lock_guard<std::mutex> lock(fail_mu_);
+  if (failure_.empty()) {
+    const std::vector<int> lost = LostRanks();
+    std::vector<std::string> names;
+    for (int r : lost) names.push_back(std::to_string(r));
+    if (lost.empty()) {
+      failure_ = "learner group: " + what + " on rank " + std::to_string(config_.rank) + " failed (" + Brief(e) +
+                 ") though every rank still beats: a rank waited longer than --group-timeout (" +
+                 std::to_string(static_cast<int>(config_.timeout_s)) +
+                 " s) for its workers' data, or the network drops the collectives";
+    } else {
+      failure_ = "learner group: lost rank " + common::Join(names) +
+                 (lost.size() == 1 && lost[0] == 0 && config_.rank != 0 ? " (the group's store is gone)"
+                                                                          : " (its heartbeat stopped)") +
+                 "; " + what + " on rank " + std::to_string(config_.rank) + " failed: " + Brief(e);
+      failure_rank_ = lost.front();
+    }
+  }
+  throw GroupError(failure_, failure_rank_);
+}
+
+void LearnerGroup::OpenChannels(int n) {
+  const Ms timeout = ToMs(config_.timeout_s);
+  while (static_cast<int>(channels_.size()) < n) {
+    const int c = static_cast<int>(channels_.size());
+    auto opts = c10d::ProcessGroupGloo::Options::create(timeout);
+    opts->devices.push_back(c10d::ProcessGroupGloo::createDeviceForHostname(local_ip_));
+    opts->threads = 1;
+    try {
+      channels_.push_back(c10::make_intrusive<c10d::ProcessGroupGloo>(
+          c10::make_intrusive<c10d::PrefixStore>("ch" + std::to_string(c), store_), config_.rank, config_.size, opts));
+    } catch (const std::exception& e) {
+      Fail("opening collective channel " + std::to_string(c), e);
+    }
+  }
+}
+
+void LearnerGroup::AllReduceSum(torch::Tensor& t, int channel) {
+  std::vector<at::Tensor> v{t};
+  try {
+    channels_.at(static_cast<size_t>(channel))->allreduce(v)->wait();
+  } catch (const std::exception& e) {
+    Fail("all-reduce", e);
+  }
+}
+
+void LearnerGroup::Broadcast(torch::Tensor& t, int channel) {
+  std::vector<at::Tensor> v{t};
+  c10d::BroadcastOptions o;
+  o.rootRank = 0;
+  try {
+    channels_.at(static_cast<size_t>(channel))->broadcast(v, o)->wait();
+  } catch (const std::exception& e) {
+    Fail("broadcast", e);
+  }
+}
+
+std::vector<double> LearnerGroup::SumDoubles(const std::vector<double>& v) {
+  if (v.empty()) return v;
+  torch::Tensor t = torch::tensor(v, torch::kFloat64);
+  AllReduceSum(t, 0);
+  return std::vector<double>(t.data_ptr<double>(), t.data_ptr<double>() + t.numel());
+}
+
+std::vector<std::string> LearnerGroup::GatherStrings(const std::string& tag, const std::string& mine, double timeout_s) {
+  if (config_.rank != 0) {
+    const std::string key = tag + "/" + std::to_string(config_.rank);
+    try {
+      store_->set(key, Bytes(mine));
+      store_->get(key);  // a round trip: rank 0's store has it before this rank goes on (and may exit)
+    } catch (const std::exception& e) {
+      spdlog::warn("learner group: could not hand in {} to rank 0: {}", tag, Brief(e));
+    }
+    return {mine};
+  }
+  std::vector<std::string> out(config_.size);
+  out[0] = mine;
+  for (int r = 1; r < config_.size; ++r) {
+    const std::string key = tag + "/" + std::to_string(r);
+    try {
+      store_->wait({key}, ToMs(timeout_s));
+      out[r] = String(store_->get(key));
+    } catch (const std::exception& e) {
+      spdlog::warn("learner group: rank {} did not hand in its {} within {:.0f} s", r, tag, timeout_s);
+    }
+  }
+  return out;
+}
+
+}  // namespace macmappo::learner
