@@ -417,6 +417,34 @@ void RunChains(const std::vector<int64_t>& chain_steps, const std::vector<double
   if (error) std::rethrow_exception(error);
 }
 
+// A learner group's RunChains: chain k runs on thread k % threads, each thread takes its chains'
+// steps in one fixed order (step by step, chains in index order). Every rank then issues each
+// thread's collectives in the same order, so a thread blocked in an all-reduce always waits for
+// one its peer's same thread will reach (a work-taking schedule could leave every thread of one
+// rank waiting on networks the other rank's threads have not started). Rethrows the first
+// exception a step threw, after every thread has stopped.
+void RunChainsInFixedOrder(size_t n_chains, int64_t steps, int threads,
+                           const std::function<void(size_t, int64_t)>& step) {
+  const size_t t_count = std::max<size_t>(1, std::min<size_t>(static_cast<size_t>(threads), n_chains));
+  std::vector<std::exception_ptr> errors(t_count);
+  const auto run = [&](size_t t) {
+    try {
+      for (int64_t s = 0; s < steps; ++s) {
+        for (size_t k = t; k < n_chains; k += t_count) step(k, s);
+      }
+    } catch (...) {
+      errors[t] = std::current_exception();
+    }
+  };
+  std::vector<std::future<void>> helpers;
+  for (size_t t = 1; t < t_count; ++t) helpers.push_back(std::async(std::launch::async, run, t));
+  run(0);
+  for (std::future<void>& f : helpers) f.get();
+  for (const std::exception_ptr& e : errors) {
+    if (e) std::rethrow_exception(e);
+  }
+}
+
 }  // namespace
 
 UpdateStats Learner::Update(UpdateRecord* record) {
@@ -815,11 +843,15 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
     const int64_t steps = static_cast<int64_t>(last - first) * n_mb;
     std::vector<double> step_rows;
     for (const MinibatchTask& t : chains) step_rows.push_back(static_cast<double>(rows_of(t)) / n_mb);
-    RunChains(std::vector<int64_t>(chains.size(), steps), step_rows, config_.update_threads,
-              [&](size_t k, int64_t step) {
-                const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
-                run_step(results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k], epoch, mb);
-              });
+    const auto chain_step = [&](size_t k, int64_t step) {
+      const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
+      run_step(results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k], epoch, mb);
+    };
+    if (group_ != nullptr) {
+      RunChainsInFixedOrder(chains.size(), steps, config_.update_threads, chain_step);
+    } else {
+      RunChains(std::vector<int64_t>(chains.size(), steps), step_rows, config_.update_threads, chain_step);
+    }
     for (int e = first; e < last && !stopped; ++e) {
       const double kl_before = sum_kl;
       const int terms_before = n_terms;

@@ -1,0 +1,285 @@
+// Learner groups in one process: ranks on threads, joined over loopback TCP (c10d's TCPStore and
+// ProcessGroupGloo, as between processes). A group of two on halves of a batch against one
+// learner on all of it, bit-identical ranks over several updates, refusal of a rank that differs,
+// and a rank lost in the middle of an update.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <future>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "actor/env/env_spec.h"
+#include "actor/worker/rollout_worker.h"
+#include "learner/group.h"
+#include "learner/learner.h"
+
+namespace macmappo::learner {
+namespace {
+
+constexpr auto kWait = std::chrono::seconds(60);
+
+// Episodes of simple_spread from a worker's own (untrained) policy.
+struct Episodes {
+  common::TaskSpec task;
+  std::vector<actor::FinishedEpisode> eps;
+};
+
+Episodes Collect(int episodes, uint64_t seed, const LearnerConfig& lc) {
+  actor::WorkerConfig wc;
+  wc.num_envs = 4;
+  wc.base_seed = seed;
+  actor::RolloutWorker w("simple_spread", actor::env::ResolveScenarioParams("simple_spread", {}),
+                         actor::macro::MacroConfig{}, wc, lc.policy);
+  Episodes out;
+  out.task = w.task();
+  std::vector<actor::FinishedEpisode> step;
+  while (static_cast<int>(out.eps.size()) < episodes) {
+    step.clear();
+    w.Step(step);
+    for (auto& e : step) out.eps.push_back(std::move(e));
+  }
+  out.eps.resize(static_cast<size_t>(episodes));
+  return out;
+}
+
+// Runs `body(rank, group)` on one thread per rank of a group of `w` on loopback; rank 0 serves
+// the store on a free port and hands it to the others. Rethrows what a rank threw.
+void RunRanks(int w, double timeout_s, const std::function<void(int, LearnerGroup&)>& body,
+              const common::KeyValues& identity = {}) {
+  std::promise<std::string> address;
+  std::shared_future<std::string> got = address.get_future().share();
+  std::vector<std::future<void>> ranks;
+  for (int r = 0; r < w; ++r) {
+    ranks.push_back(std::async(std::launch::async, [&, r] {
+      GroupConfig g{"tcp://127.0.0.1:0", w, r, timeout_s};
+      if (r > 0) {
+        if (got.wait_for(kWait) != std::future_status::ready) throw std::runtime_error("rank 0 never bound");
+        g.address = got.get();
+      }
+      LearnerGroup group(g, identity, [&](const std::string& a) { address.set_value(a); });
+      body(r, group);
+    }));
+  }
+  for (auto& f : ranks) {
+    ASSERT_EQ(f.wait_for(kWait * 2), std::future_status::ready);
+    f.get();
+  }
+}
+
+std::vector<torch::Tensor> AllParameters(Learner& l) {
+  std::vector<torch::Tensor> out;
+  for (int r = 0; r < l.policy().num_roles(); ++r) {
+    for (const auto& p : l.policy().actor(r)->parameters()) out.push_back(p.detach().clone());
+  }
+  for (int c = 0; c < l.num_critics(); ++c) {
+    for (const auto& p : l.critic(c)->parameters()) out.push_back(p.detach().clone());
+  }
+  return out;
+}
+
+LearnerConfig GroupConfigFor(int minibatches, double target_kl, double cost_limit) {
+  LearnerConfig lc;
+  lc.batch_size = 400;
+  lc.ppo.ppo_epochs = 3;
+  lc.ppo.num_minibatches = minibatches;
+  lc.ppo.target_kl = target_kl;
+  lc.ppo.cost_limit = cost_limit;
+  lc.seed = 11;
+  return lc;
+}
+
+// With one minibatch per epoch, a group step's gradient (each rank's mean-loss gradient weighted
+// by its rows) is the gradient of the mean loss over the union of the ranks' rows, and the
+// group's advantage normalization, ValueNorm statistics and episode cost are those of the
+// union: two ranks on alternate episodes must end where one learner on all of them ends.
+TEST(LearnerGroupTest, TwoRanksOnHalvesOfABatchEndWhereOneLearnerOnAllOfItEnds) {
+  const LearnerConfig lc = GroupConfigFor(1, 0.0, 0.3);  // constrained: cost critics and the multiplier too
+  const Episodes data = Collect(40, 5, lc);
+  Learner single(data.task, lc);
+  for (const auto& e : data.eps) single.AddEpisode(e.transitions, e.stats.length);
+  const UpdateStats s_single = single.Update();
+  const std::vector<torch::Tensor> want = AllParameters(single);
+
+  std::vector<std::vector<torch::Tensor>> got(2);
+  std::vector<uint64_t> sums(2);
+  std::vector<UpdateStats> stats(2);
+  std::vector<LearnerCounters> counters(2);
+  std::vector<double> lambdas(2), vn_mean(2), vn_var(2);
+  // built here, one after the other (initialization draws from LibTorch's global generator)
+  std::vector<std::unique_ptr<Learner>> learners;
+  for (int r = 0; r < 2; ++r) learners.push_back(std::make_unique<Learner>(data.task, lc));
+  RunRanks(2, 30.0, [&](int r, LearnerGroup& g) {
+    Learner& l = *learners[static_cast<size_t>(r)];
+    l.JoinGroup(&g);
+    for (size_t e = static_cast<size_t>(r); e < data.eps.size(); e += 2) {
+      l.AddEpisode(data.eps[e].transitions, data.eps[e].stats.length);
+    }
+    stats[r] = l.Update();
+    got[r] = AllParameters(l);
+    sums[r] = l.WeightsChecksum();
+    counters[r] = l.counters();
+    lambdas[r] = l.lagrange_multiplier();
+    vn_mean[r] = l.value_norm(0).mean();
+    vn_var[r] = l.value_norm(0).var();
+  });
+  EXPECT_EQ(sums[0], sums[1]) << "ranks hold bit-identical weights";
+  for (int r = 0; r < 2; ++r) {
+    ASSERT_EQ(got[r].size(), want.size());
+    for (size_t k = 0; k < want.size(); ++k) {
+      EXPECT_TRUE(torch::allclose(got[r][k], want[k], 1e-4, 2e-6))
+          << "rank " << r << " tensor " << k << " max diff " << (got[r][k] - want[k]).abs().max().item<double>();
+    }
+    EXPECT_EQ(counters[r].env_steps, single.counters().env_steps) << "the group's env steps, summed";
+    EXPECT_EQ(counters[r].episodes, single.counters().episodes);
+    EXPECT_EQ(counters[r].transitions, single.counters().transitions);
+    EXPECT_EQ(stats[r].batch_env_steps, s_single.batch_env_steps);
+    EXPECT_NEAR(stats[r].episode_cost, s_single.episode_cost, 1e-12);
+    EXPECT_NEAR(lambdas[r], single.lagrange_multiplier(), 1e-12);
+    EXPECT_NEAR(vn_mean[r], single.value_norm(0).mean(), 1e-9);
+    EXPECT_NEAR(vn_var[r], single.value_norm(0).var(), 1e-9);
+  }
+}
+
+// Several minibatches, target_kl early stopping and two update threads: every rank runs the
+// same epochs and holds the same weights, bit for bit, after every update, each on its own data.
+TEST(LearnerGroupTest, RanksOnTheirOwnDataHoldBitIdenticalWeightsAfterEveryUpdate) {
+  LearnerConfig lc = GroupConfigFor(2, 0.0005, -1.0);
+  lc.update_threads = 2;
+  constexpr int kUpdates = 4;
+  std::vector<std::vector<uint64_t>> sums(2);
+  std::vector<std::vector<int>> epochs(2);
+  std::vector<std::unique_ptr<actor::RolloutWorker>> workers;
+  std::vector<std::unique_ptr<Learner>> learners;
+  for (int r = 0; r < 2; ++r) {
+    actor::WorkerConfig wc;
+    wc.num_envs = 4;
+    wc.base_seed = 100 + static_cast<uint64_t>(r) * 1000;
+    workers.push_back(std::make_unique<actor::RolloutWorker>(
+        "simple_spread", actor::env::ResolveScenarioParams("simple_spread", {}), actor::macro::MacroConfig{}, wc,
+        lc.policy));
+    learners.push_back(std::make_unique<Learner>(workers.back()->task(), lc));
+  }
+  RunRanks(2, 30.0, [&](int r, LearnerGroup& g) {
+    actor::RolloutWorker& w = *workers[static_cast<size_t>(r)];
+    Learner& l = *learners[static_cast<size_t>(r)];
+    l.JoinGroup(&g);
+    w.LoadWeights(l.ExportWeights());
+    std::vector<actor::FinishedEpisode> eps;
+    while (l.counters().updates < kUpdates) {
+      eps.clear();
+      w.Step(eps);
+      for (const auto& e : eps) l.AddEpisode(e.transitions, e.stats.length);
+      if (l.ReadyToUpdate()) {
+        epochs[r].push_back(l.Update().epochs);
+        sums[r].push_back(l.WeightsChecksum());
+        w.LoadWeights(l.ExportWeights());
+      }
+    }
+  });
+  ASSERT_EQ(sums[0].size(), static_cast<size_t>(kUpdates));
+  EXPECT_EQ(sums[0], sums[1]);
+  EXPECT_EQ(epochs[0], epochs[1]) << "target_kl stops every rank at the same epoch";
+  EXPECT_LT(*std::min_element(epochs[0].begin(), epochs[0].end()), 3) << "target_kl stopped some update early";
+}
+
+TEST(LearnerGroupTest, ARankThatDiffersIsRefusedWithTheKeysThatDiffer) {
+  std::promise<std::string> address;
+  auto got = address.get_future();
+  auto rank0 = std::async(std::launch::async, [&] {
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 30.0}, {{"scenario", "simple_spread"}, {"lr", "0.0007"}},
+                   [&](const std::string& a) { address.set_value(a); });
+  });
+  ASSERT_EQ(got.wait_for(kWait), std::future_status::ready);
+  const std::string a = got.get();
+  try {
+    LearnerGroup g({a, 2, 1, 30.0}, {{"scenario", "simple"}, {"lr", "0.0007"}});
+    ADD_FAILURE() << "rank 1 joined with another scenario";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("rank 1 refused"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("scenario: rank 1 has 'simple', rank 0 has 'simple_spread'"),
+              std::string::npos)
+        << e.what();
+    EXPECT_EQ(std::string(e.what()).find("lr"), std::string::npos) << "only what differs: " << e.what();
+  }
+  ASSERT_EQ(rank0.wait_for(kWait), std::future_status::ready);
+  EXPECT_THROW(rank0.get(), std::invalid_argument) << "rank 0 does not start a group it refused a rank of";
+}
+
+TEST(LearnerGroupTest, ARankThatNeverArrivesStopsRankZeroWithinTheTimeout) {
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 1.0}, {});
+    ADD_FAILURE() << "a group of 2 formed with one rank";
+  } catch (const GroupError& e) {
+    EXPECT_EQ(e.lost_rank(), 1);
+    EXPECT_NE(std::string(e.what()).find("rank 1 did not join within 1 s"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(20));
+}
+
+// A rank that leaves (its sockets close, its heartbeat stops) while the other is in an update:
+// that update fails with the lost rank named, and the survivor holds the state from before it.
+TEST(LearnerGroupTest, ARankLostDuringAnUpdateIsNamedAndTheUpdateIsUndone) {
+  const LearnerConfig lc = GroupConfigFor(2, 0.0, 0.3);
+  const Episodes data = Collect(24, 9, lc);
+  uint64_t before = 0, after = 0;
+  LearnerCounters c_before, c_after;
+  int lost = -2;
+  std::string what;
+  std::promise<std::string> address;
+  std::shared_future<std::string> got = address.get_future().share();
+  std::promise<void> joined;
+  auto l0 = std::make_unique<Learner>(data.task, lc), l1 = std::make_unique<Learner>(data.task, lc);
+  auto rank1 = std::async(std::launch::async, [&] {
+    if (got.wait_for(kWait) != std::future_status::ready) return;
+    auto g = std::make_unique<LearnerGroup>(GroupConfig{got.get(), 2, 1, 20.0}, common::KeyValues{});
+    l1->JoinGroup(g.get());
+    g.reset();  // gone: its channels close and its heartbeat stops
+    joined.set_value();
+  });
+  {
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 20.0}, {}, [&](const std::string& a) { address.set_value(a); });
+    Learner& l = *l0;
+    l.JoinGroup(&g);
+    ASSERT_EQ(joined.get_future().wait_for(kWait), std::future_status::ready);
+    for (const auto& e : data.eps) l.AddEpisode(e.transitions, e.stats.length);
+    before = l.WeightsChecksum();
+    c_before = l.counters();
+    try {
+      l.Update();
+    } catch (const GroupError& e) {
+      lost = e.lost_rank();
+      what = e.what();
+    }
+    after = l.WeightsChecksum();
+    c_after = l.counters();
+  }
+  ASSERT_EQ(rank1.wait_for(kWait), std::future_status::ready);
+  EXPECT_EQ(lost, 1) << what;
+  EXPECT_NE(what.find("lost rank 1"), std::string::npos) << what;
+  EXPECT_EQ(after, before) << "the failed update was undone";
+  EXPECT_EQ(c_after.updates, c_before.updates);
+  EXPECT_EQ(c_after.env_steps, c_before.env_steps);
+}
+
+TEST(LearnerGroupTest, BadGroupSettingsNameTheFlagAndWhatIsAllowed) {
+  const auto message = [](GroupConfig g) {
+    try {
+      ValidateGroupConfig(g);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message({"tcp://h:1", 2, 2, 60}).find("--rank 2: allowed 0 to"), std::string::npos);
+  EXPECT_NE(message({"tcp://h:1", 0, 0, 60}).find("--group-size 0: allowed 1 to 1024"), std::string::npos);
+  EXPECT_NE(message({"h:1", 2, 0, 60}).find("expected tcp://HOST:PORT"), std::string::npos);
+  EXPECT_NE(message({"tcp://h:0", 2, 1, 60}).find("port 0 (any free port) is for rank 0 only"), std::string::npos);
+  EXPECT_NE(message({"tcp://h:1", 2, 0, 0.5}).find("--group-timeout"), std::string::npos);
+  EXPECT_EQ(message({"tcp://h:1", 2, 1, 60}), "");
+}
+
+}  // namespace
+}  // namespace macmappo::learner
