@@ -693,6 +693,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   if (!res.group_error.empty()) {
     spdlog::error("learner: stopped because the group lost a rank{}; restart the whole group with --resume",
                   writer ? " (rank 0 wrote a checkpoint of the last complete update)" : "");
+    // a group with a lost peer is left as it is: tearing down its channels and store connection
+    // can block on a partitioned peer's sockets, and this process is about to exit
+    static_cast<void>(group.release());
     return 1;
   }
   return 0;

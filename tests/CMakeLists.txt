@@ -56,6 +56,7 @@ macmappo_add_test(common_policy_test
 
 macmappo_add_test(runtime_test
   SOURCES
+    runtime/group_runtime_test.cc
     runtime/runtime_test.cc
   LIBS macmappo::common macmappo::actor_overrides nlohmann_json::nlohmann_json
   LABELS runtime)
