@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <numeric>
 
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
@@ -29,6 +30,7 @@ namespace fs = std::filesystem;
 
 struct PipelineFlags {
   int workers = 2;
+  int learners = 1;
   double seconds = 5.0;
   int runs = 3;
   bool json = false;
@@ -47,7 +49,7 @@ double MedianOf(std::vector<double> v) {
 int RunPipelineBench(const PipelineFlags& f) {
   RunConfig rc = ParseRunConfig(CollectKv(f.config, f.overrides));
   common::SetComputeThreads(1);
-  std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s, rss_mb;
+  std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s, rss_mb, ar_share, ar_per_update, upd_s, on_trained;
   for (int r = 0; r < f.runs; ++r) {
     // baseline: env + batched inference in this process, no transport
     {
@@ -67,9 +69,21 @@ int RunPipelineBench(const PipelineFlags& f) {
       spdlog::info("bench pipeline: run {}/{}, baseline: {:.0f} env steps/s", r + 1, f.runs, base.back());
     }
     for (bool learning : {false, true}) {
-      RunConfig c = rc;
       const fs::path dir = fs::temp_directory_path() / ("macmappo_pipeline_" + std::to_string(::getpid()));
       fs::remove_all(dir);
+      const bool group = learning && f.learners > 1;
+      const double wall = f.seconds + (group ? 3.0 : 1.5);  // workers (and ranks) take a moment to start
+      RunConfig c = rc;
+      if (group) {
+        // every rank runs the same resolved config: this one's, saved for the others to load
+        common::KeyValues kv = CollectKv(f.config, f.overrides);
+        kv["env_steps"] = "0";
+        kv["updates"] = "0";
+        kv["wall_clock_s"] = std::to_string(wall);
+        kv["eval_every_episodes"] = "0";
+        c = ParseRunConfig(kv);
+        SaveResolvedConfig(c, dir.string());
+      }
       c.server.run_dir = dir.string();
       c.server.bind = "tcp://127.0.0.1:0";
       std::string bound;
@@ -77,11 +91,23 @@ int RunPipelineBench(const PipelineFlags& f) {
       c.server.learning = learning;
       c.server.env_steps_budget = 0;
       c.server.updates_budget = 0;
-      c.server.wall_clock_s = f.seconds + 1.5;  // workers take about a second to start
+      c.server.wall_clock_s = wall;
       c.server.eval_every_episodes = 0;
       c.server.drain_s = 2.0;
       c.server.expected_workers = f.workers;
       c.SetPacing(learning ? f.workers : 0);
+      LocalRanks ranks;
+      if (group) {
+        // ranks 1..W-1: `train` processes with --workers each, like this rank
+        c.server.group = learner::GroupConfig{"tcp://127.0.0.1:0", f.learners, 0, 60.0};
+        c.server.on_group_bound = [&](const std::string& address) {
+          for (int k = 1; k < f.learners; ++k) {
+            ranks.Start({"macmappo", "train", "--group", address, "--group-size", std::to_string(f.learners), "--rank",
+                         std::to_string(k), "--workers", std::to_string(f.workers), "--run-dir",
+                         (dir / ("rank_" + std::to_string(k))).string(), "--config", (dir / "config.txt").string()});
+          }
+        };
+      }
       std::unique_ptr<LocalWorkers> workers;
       const auto tick = [&] {
         if (!workers) workers = std::make_unique<LocalWorkers>(bound, f.workers);
@@ -89,6 +115,7 @@ int RunPipelineBench(const PipelineFlags& f) {
       };
       learner::ServerResult res;
       learner::RunLearnerServer(c.task, c.learner, c.server, tick, nullptr, &res);
+      if (group && ranks.Wait(30.0) > 0) spdlog::warn("bench pipeline: a learner rank did not stop cleanly");
       if (workers) {
         workers->StopAll();
         rss_mb.push_back(static_cast<double>(workers->peak_rss_kib()) / 1024.0);
@@ -96,8 +123,12 @@ int RunPipelineBench(const PipelineFlags& f) {
       workers.reset();
       fs::remove_all(dir);
       const double span = res.wall_s - std::max(0.0, res.first_data_s);
-      const double rate = span > 0 ? static_cast<double>(res.env_steps) / span : 0.0;
+      // a group's rate counts every rank's trained batches (rank 0 receives only its own workers')
+      const double steps = f.learners > 1 && learning ? static_cast<double>(res.trained_env_steps)
+                                                      : static_cast<double>(res.env_steps);
+      const double rate = span > 0 ? steps / span : 0.0;
       (learning ? on : off).push_back(rate);
+      if (learning) on_trained.push_back(span > 0 ? static_cast<double>(res.trained_env_steps) / span : 0.0);
       spdlog::info("bench pipeline: run {}/{}, learning {}: {:.0f} env steps/s", r + 1, f.runs, learning ? "on" : "off", rate);
       if (learning) {
         share.push_back(span > 0 ? res.update_s / span : 0.0);
@@ -105,6 +136,11 @@ int RunPipelineBench(const PipelineFlags& f) {
         bwd.push_back(res.backward_s / std::max(1e-9, res.update_s));
         opt.push_back(res.optimizer_s / std::max(1e-9, res.update_s));
         asm_s.push_back(res.assembly_s / std::max(1e-9, res.update_s));
+        // collectives' thread time over all of the update's thread time (they sit inside it)
+        const double thread_s = res.assembly_s + res.forward_s + res.backward_s + res.optimizer_s;
+        ar_share.push_back(res.allreduce_s / std::max(1e-9, thread_s));
+        ar_per_update.push_back(res.allreduce_s / std::max<double>(1.0, static_cast<double>(res.updates)));
+        upd_s.push_back(res.update_s / std::max<double>(1.0, static_cast<double>(res.updates)));
       }
     }
   }
@@ -113,17 +149,39 @@ int RunPipelineBench(const PipelineFlags& f) {
   j["scenario"] = rc.scenario;
   j["mode"] = rc.macro.primitive ? "primitive" : "macro";
   j["workers"] = f.workers;
+  j["learners"] = f.learners;
+  j["workers_per_learner"] = f.workers;
+  j["allreduce_share_of_update"] = MedianOf(ar_share);
+  j["allreduce_thread_s_per_update"] = MedianOf(ar_per_update);
+  j["update_s"] = MedianOf(upd_s);
+  {
+    // what a group all-reduces per update: every network's flat gradient (+ its weight slot) per
+    // minibatch step, plus the agreed statistics once (and the KL per epoch with target_kl)
+    const learner::Learner probe(rc.task, rc.learner);
+    int64_t bytes = 0;
+    int64_t count = 0;
+    for (int64_t n : probe.NetworkSizes()) {
+      bytes += (n + 1) * 4 * rc.learner.ppo.ppo_epochs * rc.learner.ppo.num_minibatches;
+      count += rc.learner.ppo.ppo_epochs * rc.learner.ppo.num_minibatches;
+    }
+    j["networks"] = probe.NetworkSizes().size();
+    j["parameters"] = std::accumulate(probe.NetworkSizes().begin(), probe.NetworkSizes().end(), int64_t{0});
+    j["allreduce_bytes_per_update"] = bytes;
+    j["allreduces_per_update"] = count + 1 + (rc.learner.ppo.target_kl > 0 ? rc.learner.ppo.ppo_epochs : 0);
+  }
   j["num_envs_per_worker"] = rc.server.num_envs_per_worker;
   j["baseline_env_steps_per_second"] = MedianOf(base);
   j["learning_off_env_steps_per_second"] = MedianOf(off);
   j["learning_on_env_steps_per_second"] = MedianOf(on);
+  // what the learner (the group) trained on per second: the same measure for every --learners
+  j["learning_on_trained_env_steps_per_second"] = MedianOf(on_trained);
   j["transport_efficiency"] = MedianOf(off) / (f.workers * MedianOf(base));
   j["learner_update_share_of_wall"] = MedianOf(share);
   j["update_time_split"] = {{"forward", MedianOf(fwd)}, {"backward", MedianOf(bwd)},
                             {"optimizer", MedianOf(opt)}, {"batch_assembly", MedianOf(asm_s)}};
   // the largest worker's peak resident set over every run
   j["worker_peak_rss_mb"] = rss_mb.empty() ? 0.0 : *std::max_element(rss_mb.begin(), rss_mb.end());
-  j["runs"] = {{"baseline", base}, {"learning_off", off}, {"learning_on", on}};
+  j["runs"] = {{"baseline", base}, {"learning_off", off}, {"learning_on", on}, {"learning_on_trained", on_trained}};
   if (f.json) {
     std::printf("%s\n", j.dump().c_str());
   } else {
@@ -268,7 +326,13 @@ void RegisterEvalCommands(CLI::App& app, int& exit_code) {
     auto pf = std::make_shared<PipelineFlags>();
     CLI::App* p = bench->add_subcommand(
         "pipeline", "Env steps/s consumed by the learner from N worker processes, learning off and on");
-    p->add_option("--workers", pf->workers, "Worker processes")->capture_default_str()->check(CLI::Range(1, 256));
+    p->add_option("--workers", pf->workers, "Worker processes (per learner rank with --learners)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 256));
+    p->add_option("--learners", pf->learners,
+                  "Learner ranks of a local group for the learning-on phase, each with --workers workers")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 64));
     p->add_option("--seconds", pf->seconds, "Measuring time per phase and run [s]")
         ->capture_default_str()
         ->check(CLI::Range(0.5, 3600.0));

@@ -95,53 +95,6 @@ learner::GroupConfig ToGroupConfig(const GroupFlags& f) {
   return g;
 }
 
-// The other ranks of a local group (`train --learners W`): `train` processes of this binary that
-// die with this one.
-class LocalRanks {
- public:
-  void Start(const std::vector<std::string>& args) {
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-      std::vector<const char*> argv;
-      for (const std::string& a : args) argv.push_back(a.c_str());
-      argv.push_back(nullptr);
-      execv("/proc/self/exe", const_cast<char* const*>(argv.data()));
-      _exit(127);
-    }
-    if (pid < 0) throw std::runtime_error("fork failed for a learner rank");
-    pids_.push_back(pid);
-  }
-  // Waits up to `seconds` for every rank to exit, then kills the rest; returns how many exited
-  // with a code other than 0.
-  int Wait(double seconds) {
-    int failed = 0;
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-    for (pid_t& pid : pids_) {
-      int status = 0;
-      while (pid > 0) {
-        const pid_t r = ::waitpid(pid, &status, WNOHANG);
-        if (r == pid || r < 0) {
-          if (r < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) ++failed;
-          pid = -1;
-        } else if (std::chrono::steady_clock::now() > until) {
-          ::kill(pid, SIGKILL);
-          ::waitpid(pid, nullptr, 0);
-          ++failed;
-          pid = -1;
-        } else {
-          std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        }
-      }
-    }
-    return failed;
-  }
-  ~LocalRanks() { Wait(0.0); }
-
- private:
-  std::vector<pid_t> pids_;
-};
-
 struct TrainFlags {
   bool auto_resume = false;
   int learners = 1;

@@ -1,10 +1,12 @@
 #include "app/run_common.h"
 
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +21,43 @@ namespace {
 namespace fs = std::filesystem;
 
 }  // namespace
+
+void LocalRanks::Start(const std::vector<std::string>& args) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    std::vector<const char*> argv;
+    for (const std::string& a : args) argv.push_back(a.c_str());
+    argv.push_back(nullptr);
+    execv("/proc/self/exe", const_cast<char* const*>(argv.data()));
+    _exit(127);
+  }
+  if (pid < 0) throw std::runtime_error("fork failed for a learner rank");
+  pids_.push_back(pid);
+}
+
+int LocalRanks::Wait(double seconds) {
+  int failed = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  for (pid_t& pid : pids_) {
+    int status = 0;
+    while (pid > 0) {
+      const pid_t r = ::waitpid(pid, &status, WNOHANG);
+      if (r == pid || r < 0) {
+        if (r < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) ++failed;
+        pid = -1;
+      } else if (std::chrono::steady_clock::now() > until) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+        ++failed;
+        pid = -1;
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));  // polling a child's exit, bounded
+      }
+    }
+  }
+  return failed;
+}
 
 void SaveResolvedConfig(const RunConfig& rc, const std::string& run_dir) {
   fs::create_directories(run_dir);

@@ -24,6 +24,24 @@ using common::g_stop;
 using common::InstallSignalHandlers;
 using actor::LocalWorkers;
 
+// Learner ranks started by this process (`train --learners W`, `bench pipeline --learners W`):
+// processes of this binary with the given arguments, killed with SIGTERM if this process dies.
+class LocalRanks {
+ public:
+  LocalRanks() = default;
+  LocalRanks(const LocalRanks&) = delete;
+  LocalRanks& operator=(const LocalRanks&) = delete;
+  ~LocalRanks() { Wait(0.0); }
+  // Starts `args` (args[0] is the process name); throws std::runtime_error when fork fails.
+  void Start(const std::vector<std::string>& args);
+  // Waits up to `seconds` for every rank to exit, then kills the rest; returns how many exited
+  // with a code other than 0 (or were killed).
+  int Wait(double seconds);
+
+ private:
+  std::vector<pid_t> pids_;
+};
+
 // Writes RUN_DIR/config.txt: the resolved settings, a valid --config file.
 void SaveResolvedConfig(const RunConfig& rc, const std::string& run_dir);
 

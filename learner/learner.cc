@@ -186,6 +186,12 @@ int64_t Learner::DiscardPending() {
   return dropped;
 }
 
+std::vector<int64_t> Learner::NetworkSizes() const {
+  std::vector<int64_t> out;
+  for (FlatAdam* f : impl_->all_flat()) out.push_back(f->state_buffers().front()->numel());
+  return out;
+}
+
 uint64_t Learner::WeightsChecksum() {
   uint64_t h = 1469598103934665603ULL;
   for (FlatAdam* f : impl_->all_flat()) {

@@ -132,6 +132,9 @@ class Learner {
   // FNV-1a over the bytes of every network's parameters (actors, critics, cost critics): the
   // same on every rank of a group after every update.
   uint64_t WeightsChecksum();
+  // Parameters of every network (actors in role order, critics, cost critics): what a group
+  // all-reduces per minibatch step, each with one weight slot more.
+  std::vector<int64_t> NetworkSizes() const;
 
   // Writes a checkpoint into the new directory `dir` (must not exist): actors, critics,
   // optimizers, ValueNorms, counters, config, task and the shuffling RNG (checkpoint.cc).

@@ -576,6 +576,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   }
 
   res.wall_s = now_s();
+  res.trained_env_steps = learner.counters().env_steps - learner.pending_env_steps() - env_steps_start;
   if (result != nullptr) *result = res;
 
   // stop: final checkpoint, tell the workers, collect their goodbyes for the accounting

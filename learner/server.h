@@ -59,6 +59,7 @@ struct ServerResult {
   double update_s = 0.0;          // total time in updates [s]
   double assembly_s = 0.0, forward_s = 0.0, backward_s = 0.0, optimizer_s = 0.0;
   double allreduce_s = 0.0;       // learner group: thread time in collectives
+  int64_t trained_env_steps = 0;  // env steps of the batches trained on (a group's: every rank's)
   std::string group_error;        // learner group: why the group stopped early (a lost rank); "" if not
 };
 
