@@ -81,6 +81,7 @@ int RunPipelineBench(const PipelineFlags& f) {
         kv["updates"] = "0";
         kv["wall_clock_s"] = std::to_string(wall);
         kv["eval_every_episodes"] = "0";
+        kv["batch_size_end"] = "0";  // no budget: the batch stays at batch_size, as for one learner
         c = ParseRunConfig(kv);
         SaveResolvedConfig(c, dir.string());
       }
@@ -158,14 +159,15 @@ int RunPipelineBench(const PipelineFlags& f) {
     // what a group all-reduces per update: every network's flat gradient (+ its weight slot) per
     // minibatch step, plus the agreed statistics once (and the KL per epoch with target_kl)
     const learner::Learner probe(rc.task, rc.learner);
+    const std::vector<int64_t> sizes = probe.NetworkSizes();
     int64_t bytes = 0;
     int64_t count = 0;
-    for (int64_t n : probe.NetworkSizes()) {
+    for (int64_t n : sizes) {
       bytes += (n + 1) * 4 * rc.learner.ppo.ppo_epochs * rc.learner.ppo.num_minibatches;
       count += rc.learner.ppo.ppo_epochs * rc.learner.ppo.num_minibatches;
     }
-    j["networks"] = probe.NetworkSizes().size();
-    j["parameters"] = std::accumulate(probe.NetworkSizes().begin(), probe.NetworkSizes().end(), int64_t{0});
+    j["networks"] = sizes.size();
+    j["parameters"] = std::accumulate(sizes.begin(), sizes.end(), int64_t{0});
     j["allreduce_bytes_per_update"] = bytes;
     j["allreduces_per_update"] = count + 1 + (rc.learner.ppo.target_kl > 0 ? rc.learner.ppo.ppo_epochs : 0);
   }

@@ -24,6 +24,7 @@
 #include "actor/worker/rollout_worker.h"
 #include "app/run_common.h"
 #include "app/run_config.h"
+#include "learner/group.h"
 #include "learner/learner.h"
 
 namespace macmappo::app {
@@ -372,7 +373,72 @@ int RunUpdateBench(const UpdateBenchFlags& f) {
 
 }  // namespace
 
+struct AllReduceBenchFlags {
+  int learners = 2;
+  std::vector<int64_t> floats = {1, 1024, 8193, 30000, 65536, 262144};
+  int iters = 200;
+  bool json = false;
+};
+
+// `bench allreduce`: the group's collective alone. W ranks on threads of this process join a
+// learner group over loopback TCP (c10d TCPStore + ProcessGroupGloo, as between processes) and
+// time `iters` in-place float sums of each size; medians per size.
+int RunAllReduceBench(const AllReduceBenchFlags& f) {
+  std::promise<std::string> address;
+  std::shared_future<std::string> got = address.get_future().share();
+  std::vector<std::vector<double>> med(static_cast<size_t>(f.learners));
+  std::vector<std::future<void>> ranks;
+  for (int r = 0; r < f.learners; ++r) {
+    ranks.push_back(std::async(std::launch::async, [&, r] {
+      learner::GroupConfig g{"tcp://127.0.0.1:0", f.learners, r, 60.0};
+      if (r > 0) {
+        if (got.wait_for(std::chrono::seconds(60)) != std::future_status::ready) throw std::runtime_error("rank 0 never bound");
+        g.address = got.get();
+      }
+      learner::LearnerGroup group(g, {}, [&](const std::string& a) { address.set_value(a); });
+      group.OpenChannels(1);
+      for (int64_t n : f.floats) {
+        torch::Tensor t = torch::ones({n});
+        std::vector<double> times;
+        for (int i = 0; i < f.iters + 10; ++i) {
+          const Clock::time_point t0 = Clock::now();
+          group.AllReduceSum(t, 0);
+          if (i >= 10) times.push_back(Since(t0));  // 10 warm-up sums
+        }
+        med[static_cast<size_t>(r)].push_back(Median(times));
+      }
+    }));
+  }
+  for (auto& fut : ranks) fut.get();
+  nlohmann::json j;
+  j["bench"] = "allreduce";
+  j["learners"] = f.learners;
+  j["transport"] = "loopback TCP (Gloo)";
+  j["iters"] = f.iters;
+  for (size_t k = 0; k < f.floats.size(); ++k) {
+    j["sizes"].push_back({{"floats", f.floats[k]}, {"bytes", f.floats[k] * 4}, {"median_s", med[0][k]}});
+  }
+  if (f.json) {
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    for (size_t k = 0; k < f.floats.size(); ++k) {
+      std::printf("bench allreduce: %d ranks, %lld floats: %.1f us\n", f.learners, static_cast<long long>(f.floats[k]),
+                  1e6 * med[0][k]);
+    }
+  }
+  return 0;
+}
+
 void RegisterUpdateBench(CLI::App* bench, int& exit_code) {
+  auto af = std::make_shared<AllReduceBenchFlags>();
+  CLI::App* a = bench->add_subcommand(
+      "allreduce", "A learner group's all-reduce alone: W ranks on threads over loopback TCP, median time per size");
+  a->add_option("--learners", af->learners, "Ranks")->capture_default_str()->check(CLI::Range(2, 64));
+  a->add_option("--floats", af->floats, "Tensor sizes in floats")->capture_default_str()->check(CLI::Range(1, 1 << 26));
+  a->add_option("--iters", af->iters, "Timed sums per size")->capture_default_str()->check(CLI::Range(1, 100000));
+  a->add_flag("--json", af->json, "Print one JSON object");
+  a->callback([af, &exit_code] { exit_code = RunAllReduceBench(*af); });
+
   auto uf = std::make_shared<UpdateBenchFlags>();
   CLI::App* u = bench->add_subcommand(
       "update", "Roofline of one PPO update: FLOP from the layer shapes, achieved GFLOP/s, the same shapes' "

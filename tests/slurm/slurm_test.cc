@@ -125,8 +125,9 @@ class OneNodeSlurm {
 
 // sbatch of the shipped script with MACMAPPO_RUN_DIR=`run`, on the whole node, from the
 // repository root; the rest of `args` goes to sbatch before the script, `overrides` after it.
-std::string Submit(const OneNodeSlurm& s, const fs::path& run, const std::string& args, const std::string& overrides) {
-  return s.Env() + "MACMAPPO_RUN_DIR=" + run.string() + " MACMAPPO_BIN=" + kCli + " MACMAPPO_LEARNER_CPUS=1 sbatch --chdir=" +
+std::string Submit(const OneNodeSlurm& s, const fs::path& run, const std::string& args, const std::string& overrides,
+                   const std::string& env = "") {
+  return s.Env() + env + " MACMAPPO_RUN_DIR=" + run.string() + " MACMAPPO_BIN=" + kCli + " MACMAPPO_LEARNER_CPUS=1 sbatch --chdir=" +
          kRoot.string() + " --exclusive " + args + " " + (kRoot / "deploy/slurm/macmappo.sbatch").string() + " " + overrides;
 }
 
@@ -207,6 +208,48 @@ TEST(SlurmTest, APreemptedJobCheckpointsRequeuesAndResumesItsCounters) {
   EXPECT_GT(CheckMetricsRows(run / "metrics.csv"), stopped_at);
   const json acc = ReadJson(run / "accounting.json");
   EXPECT_GE(acc.at("env_steps").get<int64_t>(), 150000) << acc.dump();
+}
+
+// A learner group in one job: two ranks on the node (MACMAPPO_LEARNERS_PER_NODE=2), each a
+// `train --group` with its own worker; preempted like the job above, it checkpoints, requeues,
+// and the whole group resumes from rank 0's checkpoint with the counters going on.
+TEST(SlurmTest, ALearnerGroupJobTrainsIsPreemptedAndTheGroupResumes) {
+  OneNodeSlurm slurm;
+  if (!slurm.why().empty()) GTEST_SKIP() << slurm.why() << "; Slurm test skipped";
+  const fs::path run = slurm.dir() / "group";
+  const fs::path out = slurm.dir() / "group.out";
+  ChildProcess submit(Submit(slurm, run, "--parsable --output=" + out.string(),
+                             "env_steps=120000 eval_every_episodes=0 checkpoint_every=5", "MACMAPPO_LEARNERS_PER_NODE=2"));
+  ASSERT_EQ(submit.Finish(), 0) << submit.log();
+  const std::string job_id = submit.log().substr(0, submit.log().find_first_of("\n;"));
+  ChildProcess first("tail -F -n +1 " + (run / ("rank0-" + job_id + "-0.log")).string() + " 2> /dev/null");
+  ASSERT_TRUE(first.ReadUntil("rank 0 update 6 weights", std::chrono::seconds(120))) << first.log() << slurm.Logs();
+  ASSERT_TRUE(Sh(slurm.Env() + "scancel --batch --signal=USR1 " + job_id)) << slurm.Logs();
+  ASSERT_TRUE(first.ReadUntil("learner: final checkpoint", std::chrono::seconds(60))) << first.log();
+  ChildProcess second("tail -F -n +1 " + (run / ("rank0-" + job_id + "-1.log")).string() + " 2> /dev/null");
+  ASSERT_TRUE(second.ReadUntil("learner: resumed from", std::chrono::seconds(300))) << Slurp(out) << slurm.Logs();
+  ASSERT_TRUE(second.ReadUntil("train: done", std::chrono::seconds(180))) << second.log();
+  const std::string stop_line = first.log().substr(first.log().find("learner: stopping ("));
+  const size_t at = stop_line.find(") at update ");
+  ASSERT_NE(at, std::string::npos) << stop_line;
+  const int stopped_at = std::stoi(stop_line.substr(at + std::string(") at update ").size()));
+  EXPECT_NE(second.log().find("(update " + std::to_string(stopped_at) + ","), std::string::npos) << second.log();
+  EXPECT_NE(Slurp(out).find("a learner group of 2 ranks"), std::string::npos) << Slurp(out);
+  EXPECT_NE(Slurp(out).find("preempted; rank 0 wrote its final checkpoint; requeueing job " + job_id), std::string::npos)
+      << Slurp(out);
+  // rank 1 took rank 0's state on the resume and held the same weights after every update
+  const std::string rank1 = Slurp(run / ("rank1-" + job_id + "-1.log"));
+  EXPECT_NE(rank1.find("holds rank 0's state: update " + std::to_string(stopped_at)), std::string::npos) << rank1;
+  ChildProcess done(slurm.Env() + "timeout 120 srun --dependency=afterany:" + job_id + " --exclusive -n1 true");
+  EXPECT_EQ(done.Finish(std::chrono::seconds(150)), 0) << done.log();
+  EXPECT_GT(CheckMetricsRows(run / "metrics.csv"), stopped_at);
+  const json acc = ReadJson(run / "accounting.json");
+  EXPECT_EQ(acc.at("group_size").get<int>(), 2) << acc.dump();
+  EXPECT_EQ(acc.at("ranks").size(), 2u) << acc.dump();
+  EXPECT_GE(acc.at("env_steps").get<int64_t>(), 120000) << acc.dump();
+  int64_t trained = 0;
+  for (const auto& [r, a] : acc.at("ranks").items()) trained += a.at("env_steps_trained").get<int64_t>();
+  EXPECT_EQ(trained, acc.at("env_steps").get<int64_t>() - acc.at("env_steps_start").get<int64_t>()) << acc.dump();
 }
 
 }  // namespace
