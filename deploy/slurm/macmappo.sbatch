@@ -74,7 +74,7 @@ if [ "$per_node" -ge 1 ]; then
   rank0_log="$run_dir/rank0-$SLURM_JOB_ID-$restart.log"
   : > "$rank0_log"
   echo "macmappo.sbatch: job $SLURM_JOB_ID (restart $restart): a learner group of $ranks ranks ($per_node per node), $rank_workers workers each, run dir $run_dir"
-  srun --overlap --nodes="$nodes" --ntasks-per-node="$per_node" --kill-on-bad-exit=0 bash -c '
+  srun --overlap --overcommit --nodes="$nodes" --ntasks="$ranks" --ntasks-per-node="$per_node" --kill-on-bad-exit=0 bash -c '
     bin="$1" run_dir="$2" config="$3" host="$4" ranks="$5" workers="$6" timeout="$7" rank0_log="$8" tag="$9"
     shift 9
     rank="$SLURM_PROCID"
@@ -84,20 +84,29 @@ if [ "$per_node" -ge 1 ]; then
     fi
     port=""
     for _ in $(seq 1 1200); do  # bounded: 120 s
-      port="$(sed -n "s/.*serves the group.s store at tcp:\/\/[^:]*:\([0-9]*\).*//p" "$rank0_log" | head -n 1)"
+      port="$(sed -n "s/.*serves the group.s store at tcp:\/\/[^:]*:\([0-9]*\).*/\1/p" "$rank0_log" | head -n 1)"
       [ -n "$port" ] && break
       sleep 0.1  # polling rank 0 log for the store address
     done
     [ -n "$port" ] || { echo "rank $rank: rank 0 did not serve the group store within 120 s" >&2; exit 1; }
-    exec "$bin" train --group "tcp://$host:$port" "${common[@]}" --config "$run_dir/config.txt"       > "$run_dir/rank$rank-$tag.log" 2>&1
-  ' group "$bin" "$run_dir" "$config" "$host" "$ranks" "$rank_workers" "$group_timeout" "$rank0_log"     "$SLURM_JOB_ID-$restart" "${overrides[@]}" &
+    exec "$bin" train --group "tcp://$host:$port" "${common[@]}" --config "$run_dir/config.txt" \
+      > "$run_dir/rank$rank-$tag.log" 2>&1
+  ' group "$bin" "$run_dir" "$config" "$host" "$ranks" "$rank_workers" "$group_timeout" "$rank0_log" \
+    "$SLURM_JOB_ID-$restart" "${overrides[@]}" &
   group_pid=$!
   preempted=0
-  # srun passes SIGTERM on to every rank: each says so at the next update and all stop together,
-  # rank 0 with its final checkpoint
+  # SIGTERM to every rank through Slurm (srun itself would cancel the step on a SIGTERM): each
+  # says so at the next update and all stop together, rank 0 with its final checkpoint
   on_group_signal() {
+    [ "$preempted" -eq 1 ] && return
     preempted=1
-    kill -TERM "$group_pid" 2> /dev/null || true
+    local steps
+    steps="$(squeue -h -s -j "$SLURM_JOB_ID" -o %i 2> /dev/null | grep -E '^[0-9_]+\.[0-9]+$' || true)"
+    if [ -n "$steps" ]; then
+      for step in $steps; do scancel --signal=TERM "$step" || true; done
+    else
+      kill -TERM "$group_pid" 2> /dev/null || true
+    fi
   }
   trap on_group_signal USR1 TERM
   status=0

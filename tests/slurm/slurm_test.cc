@@ -223,9 +223,12 @@ TEST(SlurmTest, ALearnerGroupJobTrainsIsPreemptedAndTheGroupResumes) {
   ASSERT_EQ(submit.Finish(), 0) << submit.log();
   const std::string job_id = submit.log().substr(0, submit.log().find_first_of("\n;"));
   ChildProcess first("tail -F -n +1 " + (run / ("rank0-" + job_id + "-0.log")).string() + " 2> /dev/null");
-  ASSERT_TRUE(first.ReadUntil("rank 0 update 6 weights", std::chrono::seconds(120))) << first.log() << slurm.Logs();
+  ASSERT_TRUE(first.ReadUntil("rank 0 update 6 weights", std::chrono::seconds(60)))
+      << first.log() << Slurp(out) << Slurp(run / ("rank0-" + job_id + "-0.log")) << "\n---\n"
+      << Slurp(run / ("rank1-" + job_id + "-0.log")) << slurm.Logs();
   ASSERT_TRUE(Sh(slurm.Env() + "scancel --batch --signal=USR1 " + job_id)) << slurm.Logs();
-  ASSERT_TRUE(first.ReadUntil("learner: final checkpoint", std::chrono::seconds(60))) << first.log();
+  ASSERT_TRUE(first.ReadUntil("learner: final checkpoint", std::chrono::seconds(60)))
+      << Slurp(run / ("rank0-" + job_id + "-0.log")) << Slurp(out) << slurm.Logs();
   ChildProcess second("tail -F -n +1 " + (run / ("rank0-" + job_id + "-1.log")).string() + " 2> /dev/null");
   ASSERT_TRUE(second.ReadUntil("learner: resumed from", std::chrono::seconds(300))) << Slurp(out) << slurm.Logs();
   ASSERT_TRUE(second.ReadUntil("train: done", std::chrono::seconds(180))) << second.log();
