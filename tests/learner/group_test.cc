@@ -143,16 +143,17 @@ TEST(LearnerGroupTest, TwoRanksOnHalvesOfABatchEndWhereOneLearnerOnAllOfItEnds) 
 }
 
 // Several minibatches, target_kl early stopping and two update threads: every rank runs the
-// same epochs and holds the same weights, bit for bit, after every update, each on its own data.
-TEST(LearnerGroupTest, RanksOnTheirOwnDataHoldBitIdenticalWeightsAfterEveryUpdate) {
-  LearnerConfig lc = GroupConfigFor(2, 0.0005, -1.0);
+// same epochs and holds the same weights, bit for bit, after every update, each on its own data
+// (with three ranks the ring passes partial sums on: every rank still receives the same bits).
+void ExpectBitIdenticalRanks(int w, double target_kl) {
+  LearnerConfig lc = GroupConfigFor(2, target_kl, -1.0);
   lc.update_threads = 2;
   constexpr int kUpdates = 4;
-  std::vector<std::vector<uint64_t>> sums(2);
-  std::vector<std::vector<int>> epochs(2);
+  std::vector<std::vector<uint64_t>> sums(static_cast<size_t>(w));
+  std::vector<std::vector<int>> epochs(static_cast<size_t>(w));
   std::vector<std::unique_ptr<actor::RolloutWorker>> workers;
   std::vector<std::unique_ptr<Learner>> learners;
-  for (int r = 0; r < 2; ++r) {
+  for (int r = 0; r < w; ++r) {
     actor::WorkerConfig wc;
     wc.num_envs = 4;
     wc.base_seed = 100 + static_cast<uint64_t>(r) * 1000;
@@ -161,28 +162,34 @@ TEST(LearnerGroupTest, RanksOnTheirOwnDataHoldBitIdenticalWeightsAfterEveryUpdat
         lc.policy));
     learners.push_back(std::make_unique<Learner>(workers.back()->task(), lc));
   }
-  RunRanks(2, 30.0, [&](int r, LearnerGroup& g) {
-    actor::RolloutWorker& w = *workers[static_cast<size_t>(r)];
+  RunRanks(w, 30.0, [&](int r, LearnerGroup& g) {
+    actor::RolloutWorker& worker = *workers[static_cast<size_t>(r)];
     Learner& l = *learners[static_cast<size_t>(r)];
     l.JoinGroup(&g);
-    w.LoadWeights(l.ExportWeights());
+    worker.LoadWeights(l.ExportWeights());
     std::vector<actor::FinishedEpisode> eps;
     while (l.counters().updates < kUpdates) {
       eps.clear();
-      w.Step(eps);
+      worker.Step(eps);
       for (const auto& e : eps) l.AddEpisode(e.transitions, e.stats.length);
       if (l.ReadyToUpdate()) {
         epochs[r].push_back(l.Update().epochs);
         sums[r].push_back(l.WeightsChecksum());
-        w.LoadWeights(l.ExportWeights());
+        worker.LoadWeights(l.ExportWeights());
       }
     }
   });
   ASSERT_EQ(sums[0].size(), static_cast<size_t>(kUpdates));
-  EXPECT_EQ(sums[0], sums[1]);
-  EXPECT_EQ(epochs[0], epochs[1]) << "target_kl stops every rank at the same epoch";
+  for (int r = 1; r < w; ++r) {
+    EXPECT_EQ(sums[0], sums[static_cast<size_t>(r)]) << "rank " << r;
+    EXPECT_EQ(epochs[0], epochs[static_cast<size_t>(r)]) << "target_kl stops every rank at the same epoch";
+  }
   EXPECT_LT(*std::min_element(epochs[0].begin(), epochs[0].end()), 3) << "target_kl stopped some update early";
 }
+
+TEST(LearnerGroupTest, RanksOnTheirOwnDataHoldBitIdenticalWeightsAfterEveryUpdate) { ExpectBitIdenticalRanks(2, 0.0005); }
+
+TEST(LearnerGroupTest, ThreeRanksHoldBitIdenticalWeightsAfterEveryUpdate) { ExpectBitIdenticalRanks(3, 0.0001); }
 
 TEST(LearnerGroupTest, ARankThatDiffersIsRefusedWithTheKeysThatDiffer) {
   std::promise<std::string> address;

@@ -140,6 +140,41 @@ TEST(LearnerGroupRuntimeTest, ARankWithAnotherScenarioIsRefusedAndSaysWhatDiffer
   fs::remove_all(run1);
 }
 
+// The multi-machine recipe of docs/distributed.md on loopback: two `learner` ranks, each fed by
+// a host launcher (`worker --processes 1`) pointed at it; they train together, hold the same
+// weights, and the group's record has both launchers' workers.
+TEST(LearnerGroupRuntimeTest, HostLaunchersPointedAtEitherRankTrainOneGroup) {
+  const fs::path run0 = TempDir("group_hosts0"), run1 = TempDir("group_hosts1");
+  PipedChild rank0(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run0.string() +
+                   " --group tcp://127.0.0.1:0 --group-size 2 --rank 0 --expected-workers 1 " + kSmallRun);
+  ASSERT_TRUE(rank0.ReadUntil("serves the group's store at ")) << rank0.log();
+  std::smatch m;
+  const std::string log = rank0.log();
+  ASSERT_TRUE(std::regex_search(log, m, std::regex("store at (tcp://127\\.0\\.0\\.1:\\d+)"))) << log;
+  PipedChild rank1(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run1.string() + " --group " + m[1].str() +
+                   " --group-size 2 --rank 1 --expected-workers 1 " + kSmallRun);
+  const std::string a0 = rank0.BoundAddress(), a1 = rank1.BoundAddress();
+  ASSERT_FALSE(a0.empty()) << rank0.log();
+  ASSERT_FALSE(a1.empty()) << rank1.log();
+  Child host0(kCli + " worker --connect " + a0 + " --processes 1 > /dev/null 2>&1");
+  Child host1(kCli + " worker --connect " + a1 + " --processes 1 > /dev/null 2>&1");
+  EXPECT_EQ(rank0.Finish(std::chrono::seconds(120)), 0) << rank0.log();
+  EXPECT_EQ(rank1.Finish(std::chrono::seconds(60)), 0) << rank1.log();
+  EXPECT_EQ(host0.Wait(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(host1.Wait(std::chrono::seconds(30)), 0);
+  const auto sums = Checksums(rank0.log() + rank1.log());
+  ASSERT_EQ(sums.size(), 4u) << rank0.log();
+  for (const auto& [u, by_rank] : sums) EXPECT_EQ(by_rank.at(0), by_rank.at(1)) << "update " << u;
+  std::ifstream a(run0 / "accounting.json");
+  const json acc = json::parse(a);
+  ExpectGroupAccounting(acc, 2);
+  EXPECT_TRUE(acc.at("workers").contains("0:0")) << acc.dump(1);
+  EXPECT_TRUE(acc.at("workers").contains("1:0")) << acc.dump(1);
+  EXPECT_FALSE(fs::exists(run1 / "metrics.csv")) << "only rank 0 writes the record";
+  fs::remove_all(run0);
+  fs::remove_all(run1);
+}
+
 // The group's learning test: two ranks with half the batch each (1,000 env steps per update in
 // all, as one learner of batch_size 1,000) recover at least 40% of the initial return on
 // `simple`, the threshold of the in-process learning test.
