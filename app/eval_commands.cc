@@ -157,15 +157,16 @@ int RunPipelineBench(const PipelineFlags& f) {
   j["update_s"] = MedianOf(upd_s);
   {
     // what a group all-reduces per update: every network's flat gradient (+ its weight slot) per
-    // minibatch step, plus the agreed statistics once (and the KL per epoch with target_kl)
+    // minibatch step, in one bucket per update thread, plus the agreed statistics once (and the
+    // KL per epoch with target_kl)
     const learner::Learner probe(rc.task, rc.learner);
     const std::vector<int64_t> sizes = probe.NetworkSizes();
+    const int64_t steps = static_cast<int64_t>(rc.learner.ppo.ppo_epochs) * rc.learner.ppo.num_minibatches;
     int64_t bytes = 0;
-    int64_t count = 0;
-    for (int64_t n : sizes) {
-      bytes += (n + 1) * 4 * rc.learner.ppo.ppo_epochs * rc.learner.ppo.num_minibatches;
-      count += rc.learner.ppo.ppo_epochs * rc.learner.ppo.num_minibatches;
-    }
+    for (int64_t n : sizes) bytes += (n + 1) * 4 * steps;
+    const int64_t buckets = std::min<int64_t>(rc.learner.update_threads, static_cast<int64_t>(sizes.size()));
+    const int64_t count = buckets * steps;
+    j["buckets_per_step"] = buckets;
     j["networks"] = sizes.size();
     j["parameters"] = std::accumulate(sizes.begin(), sizes.end(), int64_t{0});
     j["allreduce_bytes_per_update"] = bytes;

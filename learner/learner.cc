@@ -289,37 +289,20 @@ struct MinibatchTask {
   Kind kind;
   int index;  // role or critic
   bool ran = false;  // false when this network's share of the minibatch is empty
+  double rows = 0;   // this rank's rows of the minibatch (a group's bucket weighs by them)
   double loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0, grad_norm = 0;
   UpdateStats stats;  // its forward / backward / optimizer seconds
 };
 
-// A learner group's part of one network's minibatch step: the gradients, scaled by this rank's
-// rows (`weight`), and the weight itself go through one all-reduce of the flat buffer; the sum
-// over ranks divided by the summed weight is the gradient of the mean loss over every rank's
-// minibatch rows. Returns the summed weight (0: no rank had rows, the step is skipped).
-double GroupAverage(FlatAdam& opt, LearnerGroup& group, int channel, double weight, UpdateStats& st) {
-  torch::NoGradGuard no_grad;
-  const Clock::time_point t0 = Clock::now();
-  torch::Tensor& all = opt.grad_with_weight();
-  opt.grad().mul_(weight);
-  all.data_ptr<float>()[all.numel() - 1] = static_cast<float>(weight);
-  group.AllReduceSum(all, channel);
-  const double total = all.data_ptr<float>()[all.numel() - 1];
-  if (total > 0) opt.grad().div_(total);
-  st.allreduce_s += Since(t0);
-  return total;
-}
-
-// A group's share in one network's step: its channel, and for a critic the minibatch's
-// (rows, sum, sum of squares) of returns summed over the ranks (the ValueNorm update).
+// A group's share in a critic's step: the minibatch's (rows, sum, sum of squares) of returns
+// summed over the ranks (the ValueNorm update). The gradients go through the step's bucket.
 struct GroupStep {
-  LearnerGroup* group = nullptr;
-  int channel = 0;
   const double* moments = nullptr;
 };
 
 // One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss (0
-// when this rank has no rows, `*ran` false; in a group it still takes the group's step).
+// when this rank has no rows, `*ran` false). In a group (`gs`) it stops after the gradients: the
+// step's bucket averages them over the ranks and steps (FinishGroupStep).
 double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const PpoConfig& ppo,
                   const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
                   UpdateStats& st, double* grad_norm, const GroupStep* gs, bool* ran) {
@@ -356,17 +339,53 @@ double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const 
   } else {
     opt.ZeroGrad();
   }
+  if (gs != nullptr) return loss;
   t0 = Clock::now();
   {
     RECORD_USER_SCOPE(kOptimizerScope);
-    if (gs == nullptr || GroupAverage(opt, *gs->group, gs->channel, static_cast<double>(rows), st) > 0) {
-      const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
-      if (grad_norm != nullptr) *grad_norm = gn;
-      opt.Step();
-    }
+    const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
+    if (grad_norm != nullptr) *grad_norm = gn;
+    opt.Step();
   }
   st.optimizer_s += Since(t0);
   return loss;
+}
+
+// A group step's bucket: the networks one update thread steps at one minibatch step. Their
+// gradients, each scaled by this rank's rows for it, and those rows (each buffer's last slot) go
+// through one all-reduce; the sum over ranks divided by the summed rows is each network's
+// gradient of the mean loss over every rank's minibatch rows. Then each network with rows on
+// any rank clips and steps. `grad_norms[i]` gets network i's norm before clipping.
+void GroupBucketStep(const std::vector<FlatAdam*>& opts, const std::vector<double>& rows, LearnerGroup& group,
+                     int channel, double max_grad_norm, std::vector<double>& grad_norms, UpdateStats& st) {
+  torch::NoGradGuard no_grad;
+  Clock::time_point t0 = Clock::now();
+  std::vector<torch::Tensor> parts;
+  for (size_t i = 0; i < opts.size(); ++i) {
+    opts[i]->grad().mul_(rows[i]);
+    torch::Tensor& all = opts[i]->grad_with_weight();
+    all.data_ptr<float>()[all.numel() - 1] = static_cast<float>(rows[i]);
+    parts.push_back(all);
+  }
+  torch::Tensor bucket = parts.size() == 1 ? parts.front() : torch::cat(parts);
+  const Clock::time_point t_ar = Clock::now();
+  group.AllReduceSum(bucket, channel);
+  st.allreduce_s += Since(t_ar);
+  int64_t at = 0;
+  for (torch::Tensor& p : parts) {
+    if (parts.size() > 1) p.copy_(bucket.narrow(0, at, p.numel()));
+    at += p.numel();
+  }
+  grad_norms.assign(opts.size(), 0.0);
+  for (size_t i = 0; i < opts.size(); ++i) {
+    const torch::Tensor& all = opts[i]->grad_with_weight();
+    const double total = all.data_ptr<float>()[all.numel() - 1];
+    if (total <= 0) continue;  // no rank had rows for this network at this step
+    opts[i]->grad().div_(total);
+    grad_norms[i] = opts[i]->ClipGradNorm(max_grad_norm);
+    opts[i]->Step();
+  }
+  st.optimizer_s += Since(t0);
 }
 
 // Runs `chain_steps[k]` steps of each chain k on `threads` threads (the caller's included): the
@@ -423,21 +442,22 @@ void RunChains(const std::vector<int64_t>& chain_steps, const std::vector<double
   if (error) std::rethrow_exception(error);
 }
 
-// A learner group's RunChains: chain k runs on thread k % threads, each thread takes its chains'
-// steps in one fixed order (step by step, chains in index order). Every rank then issues each
-// thread's collectives in the same order, so a thread blocked in an all-reduce always waits for
-// one its peer's same thread will reach (a work-taking schedule could leave every thread of one
-// rank waiting on networks the other rank's threads have not started). Rethrows the first
-// exception a step threw, after every thread has stopped.
+// A learner group's RunChains: chain k runs on thread k % threads, and each thread takes one
+// step of all its chains at a time (`step(its chains, s)`, s in order: one bucket, one
+// all-reduce). Every rank then issues each thread's collectives in the same order, so a thread
+// blocked in an all-reduce always waits for one its peer's same thread will reach (a
+// work-taking schedule could leave every thread of one rank waiting on networks the other
+// rank's threads have not started). Rethrows the first exception a step threw, after every
+// thread has stopped.
 void RunChainsInFixedOrder(size_t n_chains, int64_t steps, int threads,
-                           const std::function<void(size_t, int64_t)>& step) {
+                           const std::function<void(const std::vector<size_t>&, int64_t)>& step) {
   const size_t t_count = std::max<size_t>(1, std::min<size_t>(static_cast<size_t>(threads), n_chains));
   std::vector<std::exception_ptr> errors(t_count);
   const auto run = [&](size_t t) {
     try {
-      for (int64_t s = 0; s < steps; ++s) {
-        for (size_t k = t; k < n_chains; k += t_count) step(k, s);
-      }
+      std::vector<size_t> mine;
+      for (size_t k = t; k < n_chains; k += t_count) mine.push_back(k);
+      for (int64_t s = 0; s < steps; ++s) step(mine, s);
     } catch (...) {
       errors[t] = std::current_exception();
     }
@@ -780,7 +800,7 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       const int c = task.index;
       const bool cost = task.kind == MinibatchTask::kCostCritic;
       GroupStep gs;
-      if (group_ != nullptr) gs = GroupStep{group_, channel_of(task), &agreed[mb_stat(cost ? 1 : 0, epoch, mb, c)]};
+      if (group_ != nullptr) gs = GroupStep{&agreed[mb_stat(cost ? 1 : 0, epoch, mb, c)]};
       torch::Tensor in, old_v, rets;
       if (hi > lo) {
         const torch::Tensor idx = c_perm[epoch][c].slice(0, lo, hi);
@@ -792,16 +812,14 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
                              cost ? *impl_->cost_critic_flat[c] : *impl_->critic_flat[c],
                              cost ? cost_value_norms_[c] : value_norms_[c], ppo, in, old_v, rets, ts, &task.grad_norm,
                              group_ != nullptr ? &gs : nullptr, &task.ran);
+      task.rows = static_cast<double>(std::max<int64_t>(0, hi - lo));
       return;
     }
     const int r = task.index;
     FlatAdam& opt = *impl_->actor_flat[r];
+    task.rows = static_cast<double>(std::max<int64_t>(0, hi - lo));
     if (hi <= lo) {  // a group's rank without rows for this step: it takes the group's step
       opt.ZeroGrad();
-      if (GroupAverage(opt, *group_, channel_of(task), 0.0, ts) > 0) {
-        opt.ClipGradNorm(ppo.max_grad_norm);
-        opt.Step();
-      }
       return;
     }
     task.ran = true;
@@ -825,15 +843,13 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
     }
     loss.backward();
     ts.backward_s += Since(t0);
-    t0 = Clock::now();
-    {
+    if (group_ == nullptr) {  // a group steps in the step's bucket
+      t0 = Clock::now();
       RECORD_USER_SCOPE(kOptimizerScope);
-      if (group_ == nullptr || GroupAverage(opt, *group_, channel_of(task), static_cast<double>(hi - lo), ts) > 0) {
-        task.grad_norm = opt.ClipGradNorm(ppo.max_grad_norm);
-        opt.Step();
-      }
+      task.grad_norm = opt.ClipGradNorm(ppo.max_grad_norm);
+      opt.Step();
+      ts.optimizer_s += Since(t0);
     }
-    ts.optimizer_s += Since(t0);
     task.loss = pl.loss.item<double>();
     task.entropy = entropy.item<double>();
     task.approx_kl = pl.approx_kl.item<double>();
@@ -854,7 +870,25 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       run_step(results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k], epoch, mb);
     };
     if (group_ != nullptr) {
-      RunChainsInFixedOrder(chains.size(), steps, config_.update_threads, chain_step);
+      // each thread's networks at one step: their gradients, then one bucket all-reduce on the
+      // channel of the thread's first network, then their optimizer steps
+      RunChainsInFixedOrder(chains.size(), steps, config_.update_threads, [&](const std::vector<size_t>& ks, int64_t step) {
+        const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
+        std::vector<FlatAdam*> opts;
+        std::vector<double> rows, norms;
+        std::vector<MinibatchTask*> tasks;
+        for (size_t k : ks) {
+          MinibatchTask& task = results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k];
+          run_step(task, epoch, mb);
+          tasks.push_back(&task);
+          rows.push_back(task.rows);
+          opts.push_back(task.kind == MinibatchTask::kActor    ? impl_->actor_flat[task.index].get()
+                         : task.kind == MinibatchTask::kCritic ? impl_->critic_flat[task.index].get()
+                                                               : impl_->cost_critic_flat[task.index].get());
+        }
+        GroupBucketStep(opts, rows, *group_, channel_of(*tasks.front()), ppo.max_grad_norm, norms, tasks.front()->stats);
+        for (size_t i = 0; i < tasks.size(); ++i) tasks[i]->grad_norm = norms[i];
+      });
     } else {
       RunChains(std::vector<int64_t>(chains.size(), steps), step_rows, config_.update_threads, chain_step);
     }

@@ -56,6 +56,7 @@ json.dump({"command": f"bash scripts/group_bench.sh --learners \"{learners}\" --
            "config": config, "cores": int(cores), "workers_per_learner": int(workers),
            "allreduce_bytes_per_update": first["allreduce_bytes_per_update"],
            "allreduces_per_update": first["allreduces_per_update"], "parameters": first["parameters"],
-           "networks": first["networks"], "summary": summary, "runs": rows}, open(out, "w"), indent=1)
+           "networks": first["networks"], "buckets_per_step": first["buckets_per_step"], "summary": summary,
+           "runs": rows}, open(out, "w"), indent=1)
 print(json.dumps(summary, indent=1))
 PY

@@ -34,7 +34,7 @@ for b in 1600 800 400 200 100 50; do
     2> /dev/null | tail -1 > "$tmp/update_$b.json"
 done
 echo "group_model: bench allreduce" >&2
-"$bin" bench allreduce --learners 2 --floats 1 1024 7682 30000 --iters 300 --json 2> /dev/null | tail -1 > "$tmp/allreduce.json"
+"$bin" bench allreduce --learners 2 --floats 1 1024 7682 15364 30000 --iters 300 --json 2> /dev/null | tail -1 > "$tmp/allreduce.json"
 python3 - "$tmp" "$out" "$latency_us" "$gbit" "$config" <<'PY'
 import glob, json, os, sys
 tmp, out, latency_us, gbit, config = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
@@ -49,8 +49,10 @@ per_update = scal["allreduces_per_update"]
 bytes_update = scal["allreduce_bytes_per_update"]
 grad_allreduces = per_update - 1  # one agreed-statistics all-reduce besides the gradients
 msg_bytes = bytes_update / grad_allreduces
-threads = 2  # update_threads of the config: each thread's networks' steps run one after another
-sequential = grad_allreduces / min(threads, nets) + 1
+# one bucket all-reduce per update thread per minibatch step (the thread's networks together);
+# the threads' buckets go side by side, each thread's one after another
+buckets = scal.get("buckets_per_step", 1)
+sequential = grad_allreduces / buckets + 1
 # T_c(b): the update's compute at b env steps per rank, interpolated between the measured batches
 xs = sorted(upd)
 def t_compute(b):
