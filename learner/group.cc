@@ -149,6 +149,7 @@ LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& i
     store_->set("id/" + me, Bytes(nlohmann::json(identity).dump()));
     if (config_.rank == 0) {
       std::string refused;
+      std::vector<int> refused_ranks;
       for (int r = 1; r < config_.size; ++r) {
         const std::string key = "id/" + std::to_string(r);
         try {
@@ -171,13 +172,28 @@ LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& i
         const std::string verdict =
             diff.empty() ? "ok" : "learner group: rank " + std::to_string(r) + " refused, it differs from rank 0 in " + common::Join(diff);
         if (!diff.empty() && refused.empty()) refused = verdict;
+        if (!diff.empty()) refused_ranks.push_back(r);
         store_->set("verdict/" + std::to_string(r), Bytes(verdict));
       }
-      if (!refused.empty()) throw std::invalid_argument(refused);
+      if (!refused.empty()) {
+        // the store lives in this process: let every refused rank read its verdict (bounded)
+        // before this one exits and takes the store with it
+        for (int r : refused_ranks) {
+          try {
+            store_->wait({"read/" + std::to_string(r)}, std::min(timeout, Ms(10000)));
+          } catch (const std::exception&) {
+          }
+        }
+        throw std::invalid_argument(refused);
+      }
     } else {
       store_->wait({"verdict/" + me}, timeout);
       const std::string verdict = String(store_->get("verdict/" + me));
-      if (verdict != "ok") throw std::invalid_argument(verdict);
+      if (verdict != "ok") {
+        store_->set("read/" + me, Bytes("1"));  // rank 0 waits for this before it exits
+        store_->get("read/" + me);              // a round trip: rank 0's store has it
+        throw std::invalid_argument(verdict);
+      }
     }
   } catch (const std::invalid_argument&) {
     throw;
