@@ -2,7 +2,7 @@
 // Rank 0 serves the rendezvous store (c10d's TCPStore) at the group address; every rank then
 // opens collective channels, each a c10d ProcessGroupGloo of its own, so that the networks'
 // gradient all-reduces can run side by side on the update's threads (collectives of one channel
-// run in one order on every rank; the learner gives each network its own channel).
+// run in one order on every rank; the learner gives each update thread its own channel).
 //
 // Faults: every collective is bounded by the group timeout. A rank that dies makes the peers'
 // collectives fail at once (its sockets close) or within the timeout (a partition); the error

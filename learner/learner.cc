@@ -142,7 +142,8 @@ int64_t Learner::CurrentBatchSize() const {
 void Learner::JoinGroup(LearnerGroup* group) {
   group_ = group;
   const std::vector<FlatAdam*> flat = impl_->all_flat();
-  group_->OpenChannels(1 + static_cast<int>(flat.size()));  // control + one per network
+  // the control channel, and one per update thread (each thread's bucket, see Update)
+  group_->OpenChannels(1 + std::min(config_.update_threads, static_cast<int>(flat.size())));
   // rank 0's state, to every rank: the flat weights and moments, then the scalars
   for (FlatAdam* f : flat) {
     for (torch::Tensor* t : f->state_buffers()) group_->Broadcast(*t, 0);
@@ -302,7 +303,7 @@ struct GroupStep {
 
 // One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss (0
 // when this rank has no rows, `*ran` false). In a group (`gs`) it stops after the gradients: the
-// step's bucket averages them over the ranks and steps (FinishGroupStep).
+// step's bucket averages them over the ranks and steps (GroupBucketStep).
 double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const PpoConfig& ppo,
                   const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
                   UpdateStats& st, double* grad_norm, const GroupStep* gs, bool* ran) {
@@ -762,7 +763,7 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   // order. With target_kl the chains meet after every epoch (its KL decides whether the next
   // runs); without, they run through all epochs with no barrier.
   // In a group every rank runs every network's chain (a rank with no rows for one still joins
-  // its all-reduces), each network on a collective channel of its own (channel_of).
+  // its all-reduces); the networks of one update thread share that thread's channel (its bucket).
   std::vector<MinibatchTask> chains;  // actors first
   for (int r = 0; r < n_roles; ++r) {
     if (a_in[r].defined() || group_ != nullptr) chains.emplace_back(MinibatchTask::kActor, r);
@@ -775,14 +776,6 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   const auto rows_of = [&](const MinibatchTask& t) -> int64_t {
     const torch::Tensor& x = t.kind == MinibatchTask::kActor ? a_in[t.index] : c_old[t.index];
     return x.defined() ? x.size(0) : 0;
-  };
-  const auto channel_of = [&](const MinibatchTask& t) {
-    switch (t.kind) {
-      case MinibatchTask::kActor: return 1 + t.index;
-      case MinibatchTask::kCritic: return 1 + n_roles + t.index;
-      case MinibatchTask::kCostCritic: break;
-    }
-    return 1 + n_roles + n_critics + t.index;
   };
   // results[(epoch * n_mb + mb) * chains + k]
   std::vector<MinibatchTask> results;
@@ -871,7 +864,7 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
     };
     if (group_ != nullptr) {
       // each thread's networks at one step: their gradients, then one bucket all-reduce on the
-      // channel of the thread's first network, then their optimizer steps
+      // thread's channel (thread t runs chains t, t + threads, ...: channel 1 + t), then their steps
       RunChainsInFixedOrder(chains.size(), steps, config_.update_threads, [&](const std::vector<size_t>& ks, int64_t step) {
         const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
         std::vector<FlatAdam*> opts;
@@ -886,7 +879,8 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
                          : task.kind == MinibatchTask::kCritic ? impl_->critic_flat[task.index].get()
                                                                : impl_->cost_critic_flat[task.index].get());
         }
-        GroupBucketStep(opts, rows, *group_, channel_of(*tasks.front()), ppo.max_grad_norm, norms, tasks.front()->stats);
+        GroupBucketStep(opts, rows, *group_, 1 + static_cast<int>(ks.front()), ppo.max_grad_norm, norms,
+                        tasks.front()->stats);
         for (size_t i = 0; i < tasks.size(); ++i) tasks[i]->grad_norm = norms[i];
       });
     } else {

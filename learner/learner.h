@@ -116,7 +116,7 @@ class Learner {
   common::PolicyBank& policy() { return *policy_; }
 
   // Makes this learner one rank of `group` (which must outlive it): opens a collective channel
-  // per network and takes rank 0's whole training state (weights, optimizer moments and steps,
+  // per update thread and takes rank 0's whole training state (weights, optimizer moments and steps,
   // ValueNorms, the multiplier, counters), so every rank starts the same. Every rank calls it
   // once, before its first episode (rank 0 after LoadFrom when resuming). From then on every
   // update averages each network's gradients over the ranks every minibatch step (weighted by
