@@ -190,8 +190,12 @@ LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& i
       store_->wait({"verdict/" + me}, timeout);
       const std::string verdict = String(store_->get("verdict/" + me));
       if (verdict != "ok") {
-        store_->set("read/" + me, Bytes("1"));  // rank 0 waits for this before it exits
-        store_->get("read/" + me);              // a round trip: rank 0's store has it
+        // rank 0 waits for this before it exits; once it has it, it may close the store at any moment,
+        // so nothing more is asked of the store, and a store already gone does not hide the verdict
+        try {
+          store_->set("read/" + me, Bytes("1"));
+        } catch (const std::exception&) {
+        }
         throw std::invalid_argument(verdict);
       }
     }
