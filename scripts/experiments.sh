@@ -2,6 +2,7 @@
 # Reruns the experiments behind docs/results.md and regenerates its tables and plots.
 #   bash scripts/experiments.sh [--seeds N] [--only NAME[,NAME...]] [--runs DIR] [--report-only]
 #                               [--reuse-old] [--history] [--workers W] [--scale F]
+#   bash scripts/experiments.sh --long-horizon [--runs DIR] ...   (issue 22's long-horizon tasks)
 # Each experiment is a config x budget; each seed trains with `macmappo train` into
 # DIR/NAME/seed_S (skipped when that run already finished: rerunning resumes the sweep), then
 # `macmappo eval --episodes 100` (deterministic) writes DIR/NAME/seed_S/eval.json. A finished
@@ -10,6 +11,10 @@
 # The report (docs/results.md, docs/img/results_*.png, and docs/data/results_runs.json: every
 # run's config hash, seed, binary, final eval JSON and eval curve) is rebuilt from the runs there.
 # --scale F multiplies every budget (e.g. 0.1 for a quick look; the report states the budgets).
+# --long-horizon runs the long-horizon experiments instead (LONG_HORIZON below; default runs dir
+# runs/long_horizon) and rebuilds only their report: docs/results_long_horizon.md and
+# docs/data/long_horizon_runs.json (scripts/long_horizon_report.py).
+# An experiment's optional fifth field caps its seeds: the sweep variants run seed 1 only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=3
@@ -18,19 +23,22 @@ runs=runs/experiments
 report_only=0
 reuse_old=0
 history=0
+long_horizon=0
+runs_set=0
 workers="$(nproc)"
 scale=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --seeds) seeds="$2"; shift 2 ;;
     --only) only="$2"; shift 2 ;;
-    --runs) runs="$2"; shift 2 ;;
+    --runs) runs="$2"; runs_set=1; shift 2 ;;
+    --long-horizon) long_horizon=1; shift ;;
     --report-only) report_only=1; shift ;;
     --reuse-old) reuse_old=1; shift ;;
     --history) history=1; shift ;;
     --workers) workers="$2"; shift 2 ;;
     --scale) scale="$2"; shift 2 ;;
-    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --reuse-old, --history, --workers W, --scale F)" >&2; exit 2 ;;
+    *) echo "experiments: unknown argument '$1' (allowed: --seeds N, --only NAMES, --runs DIR, --report-only, --reuse-old, --history, --long-horizon, --workers W, --scale F)" >&2; exit 2 ;;
   esac
 done
 bin="${MACMAPPO_BIN:-build/bin/macmappo}"  # MACMAPPO_BIN: a copy, so rebuilding does not disturb a sweep
@@ -103,13 +111,43 @@ HISTORY=(
   "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=2 pd_kd=1"
 )
 
+# Issue 22's long-horizon tasks (--long-horizon). Each mode of each task gets the same tuning
+# budget: its shipped config (3 seeds) and two variants (seed 1 each); a variant that beats the
+# shipped config's seed 1 would be shipped and rerun with 3 seeds.
+LONG_HORIZON=(
+  "spread100_primitive|configs/simple_spread_100_primitive.conf|2000000|"
+  "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
+  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|gamma=0.95|1"
+  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
+  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=15|1"
+  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|observe_waypoints=on|1"
+  "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
+  "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
+  "spread_n6_50_primitive_g0.95|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.95|1"
+  "spread_n6_50_macro_learned8|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
+  "spread_n6_50_primitive_e15|configs/simple_spread_n6_50_primitive.conf|2000000|ppo_epochs=15|1"
+  "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on|1"
+  "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
+  "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
+  "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95|1"
+  "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
+  "reference100_primitive_e15|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
+  "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|observe_waypoints=on|1"
+)
+
 [ "$history" -eq 1 ] && EXPERIMENTS+=("${HISTORY[@]}")
+if [ "$long_horizon" -eq 1 ]; then
+  EXPERIMENTS=("${LONG_HORIZON[@]}")
+  [ "$runs_set" -eq 1 ] || runs=runs/long_horizon
+fi
 if [ "$report_only" -eq 0 ]; then
   for e in "${EXPERIMENTS[@]}"; do
-    IFS='|' read -r name config budget extra <<< "$e"
+    IFS='|' read -r name config budget extra max_seeds <<< "$e"
     if [ -n "$only" ] && [[ ",$only," != *",$name,"* ]]; then continue; fi
     steps=$(awk -v b="$budget" -v s="$scale" 'BEGIN { printf "%d", b * s }')
-    for ((s = 1; s <= seeds; s++)); do
+    n_seeds=$seeds
+    [ -n "$max_seeds" ] && [ "$max_seeds" -lt "$n_seeds" ] && n_seeds=$max_seeds
+    for ((s = 1; s <= n_seeds; s++)); do
       dir="$runs/$name/seed_$s"
       if [ -f "$dir/eval.json" ]; then
         if [ "$reuse_old" -eq 1 ] || [ "$(cat "$dir/binary.sha256" 2>/dev/null)" = "$bin_sha" ]; then
@@ -128,6 +166,12 @@ if [ "$report_only" -eq 0 ]; then
       echo "$bin_sha" > "$dir/binary.sha256"
     done
   done
+fi
+
+if [ "$long_horizon" -eq 1 ]; then
+  MACMAPPO_BIN="$bin" python3 scripts/long_horizon_report.py "$runs" docs/results_long_horizon.md docs/data/long_horizon_runs.json
+  echo "experiments: report in docs/results_long_horizon.md"
+  exit 0
 fi
 
 # plots first (the report lists them): task | experiments | metrics

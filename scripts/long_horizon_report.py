@@ -1,0 +1,192 @@
+#!/usr/bin/env python3
+"""Builds docs/results_long_horizon.md from the runs of `bash scripts/experiments.sh --long-horizon`.
+
+usage: long_horizon_report.py RUNS_DIR OUT_MD SUMMARY_JSON
+Every number comes from the runs: eval.json (`macmappo eval --episodes 100`, deterministic),
+metrics.csv (periodic deterministic evaluations with the env steps their weights were trained on
+and the wall-clock seconds since the start, the realized macro-action durations), config.txt and
+accounting.json. Scores are normalized with the project's anchors (docs/data/anchors.json):
+(R - R_random) / (R_scripted - R_random). SUMMARY_JSON gets every run: experiment, seed, config
+hash, binary, final eval JSON, the eval curve as (env steps, wall s, raw, normalized).
+"""
+import csv
+import glob
+import hashlib
+import json
+import math
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ANCHORS = json.load(open(os.path.join(HERE, "..", "docs", "data", "anchors.json")))
+TASK_OF = {("simple_spread", "100", "3"): "spread_100", ("simple_spread", "50", "6"): "spread_n6_50",
+           ("simple_reference", "100", None): "reference_100"}
+CURVE = {"team_return": "eval_team_return", "return": "eval_return"}
+LEVELS = (0.7, 0.9)
+
+
+def read_kv(path):
+    kv = {}
+    for line in open(path):
+        line = line.strip()
+        if line and not line.startswith("#") and "=" in line:
+            k, v = line.split("=", 1)
+            kv[k] = v
+    return kv
+
+
+def mean_std(xs):
+    xs = [x for x in xs if x is not None and not math.isnan(x)]
+    if not xs:
+        return float("nan"), float("nan")
+    m = sum(xs) / len(xs)
+    return m, math.sqrt(sum((x - m) ** 2 for x in xs) / len(xs))
+
+
+def config_hash(kv):
+    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items()) if k not in ("seed", "base_seed"))
+    return hashlib.sha256(body.encode()).hexdigest()[:16]
+
+
+def one_run(d):
+    kv = read_kv(os.path.join(d, "config.txt"))
+    n = kv.get("N") if kv.get("scenario") == "simple_spread" else None
+    task = TASK_OF.get((kv.get("scenario"), kv.get("max_cycles", "25"), n))
+    if task is None:
+        return None
+    a = ANCHORS[task]
+    norm = lambda v: (v - a["random"]) / (a["scripted"] - a["random"])
+    ev = json.load(open(os.path.join(d, "eval.json")))
+    acc = json.load(open(os.path.join(d, "accounting.json")))
+    rows = list(csv.DictReader(open(os.path.join(d, "metrics.csv"))))
+    curve, last = [], None
+    for r in rows:
+        v = r.get(CURVE[a["metric"]], "")
+        if v in ("", "nan"):
+            continue
+        point = (int(float(r.get("eval_env_steps") or r["env_steps"])), float(v))
+        if point != last:
+            curve.append([point[0], round(float(r["wall_s"]), 2), point[1], round(norm(point[1]), 4)])
+            last = point
+    reach = {}
+    for level in LEVELS:
+        hit = next((c for c in curve if c[3] >= level), None)
+        reach[level] = (hit[0], hit[1]) if hit else (None, None)
+    durations = [float(r["macro_duration_mean"]) for r in rows[-10:] if r.get("macro_duration_mean") not in (None, "", "nan")]
+    created = acc.get("created", {}) if isinstance(acc.get("created"), dict) else {}
+    last_row = rows[-1]
+    return {
+        "dir": d, "task": task, "kv": kv, "eval": ev, "acc": acc, "curve": curve, "reach": reach,
+        "final": ev[a["metric"] + "_mean"], "score": norm(ev[a["metric"] + "_mean"]),
+        "duration": sum(durations) / len(durations) if durations else float("nan"),
+        "macro": ev.get("macro_actions_mean", float("nan")), "collisions": ev.get("collisions_mean", float("nan")),
+        "rate": float(last_row["env_steps"]) / max(1e-9, float(last_row["wall_s"])), "wall": float(last_row["wall_s"]),
+        "env_steps": acc.get("env_steps"), "trained": ev.get("env_steps_trained"),
+    }
+
+
+def fmt_reach(runs, level, k, unit):
+    vals = [r["reach"][level][k] for r in runs]
+    done = [v for v in vals if v is not None]
+    if not done:
+        return "not reached"
+    m = sum(done) / len(done)
+    s = ("%.2fM" % (m / 1e6)) if unit == "M" else ("%.0f s" % m)
+    return s if len(done) == len(vals) else "%s (%d of %d seeds)" % (s, len(done), len(vals))
+
+
+def mean_reach(runs, level, k):
+    vals = [r["reach"][level][k] for r in runs]
+    if any(v is None for v in vals):
+        return None
+    return sum(vals) / len(vals)
+
+
+def main():
+    runs_dir, out_md, summary_path = sys.argv[1:4]
+    exps = {}
+    summary = []
+    for exp_dir in sorted(glob.glob(os.path.join(runs_dir, "*"))):
+        name = os.path.basename(exp_dir)
+        for d in sorted(glob.glob(os.path.join(exp_dir, "seed_*"))):
+            if not os.path.exists(os.path.join(d, "eval.json")):
+                continue
+            r = one_run(d)
+            if r is None:
+                continue
+            exps.setdefault(name, []).append(r)
+            b = os.path.join(d, "binary.sha256")
+            summary.append({"experiment": name, "task": r["task"], "seed": int(r["kv"].get("seed", "0")),
+                            "config_hash": config_hash(r["kv"]),
+                            "binary_sha256": open(b).read().strip() if os.path.exists(b) else None,
+                            "env_steps": r["env_steps"], "wall_s": r["wall"], "macro_duration_mean": r["duration"],
+                            "eval": r["eval"], "eval_curve_columns": ["env_steps_trained", "wall_s", "raw", "normalized"],
+                            "eval_curve": r["curve"]})
+    lines = [
+        "# Long-horizon tasks: macro-actions of real length vs primitive MAPPO (issue 22)",
+        "",
+        "Generated by `bash scripts/experiments.sh --long-horizon` (rewritten by it: do not edit by hand); every run "
+        "is in `docs/data/long_horizon_runs.json` (config hash, seed, binary, final eval JSON, the eval curve). Each "
+        "run: `macmappo train --workers $(nproc) --config CONFIG seed=S base_seed=S*100000 env_steps=BUDGET [variant "
+        "keys]`, then `macmappo eval --checkpoint RUN --episodes 100 --json` (deterministic). Normalized = (R - "
+        "R_random) / (R_scripted - R_random) with the task's anchors (docs/data/anchors.json: a uniformly random "
+        "primitive policy and the scripted policy that reads the true state, 2,000 episodes each). Steps and seconds "
+        "to a level: the first periodic deterministic evaluation (100 episodes every 500 training episodes, 1,000 for "
+        "N=6) whose normalized score reaches it: the env steps its weights were trained on, and the run's wall-clock "
+        "seconds when its result was logged (the runs had the machine alone, one at a time). Duration = the realized "
+        "mean macro-action length in primitive steps (metrics.csv `macro_duration_mean`, mean of the last 10 "
+        "updates). Means over seeds (± std over seeds).",
+        "",
+        "Tuning budget: per task and mode, the shipped config (3 seeds) and two variants (seed 1 each); a variant that beat "
+        "the shipped config's seed 1 would have been shipped in its place and rerun with 3 seeds.",
+        "",
+        "| experiment | task | mode | seeds | env steps | eval (mean ± std) | normalized (mean ± std) | duration | "
+        "macro-actions / ep | collisions / ep | env steps to 0.7 | s to 0.7 | s to 0.9 | train env steps/s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    order = sorted(exps, key=lambda n: (exps[n][0]["task"], exps[n][0]["kv"].get("mode"), len(n)))
+    for name in order:
+        rs = exps[name]
+        m, sd = mean_std([r["final"] for r in rs])
+        sm, ssd = mean_std([r["score"] for r in rs])
+        lines.append("| %s | %s | %s | %d | %.2fM | %.2f ± %.2f | %.3f ± %.3f | %.2f | %.1f | %.2f | %s | %s | %s | %.0f |" % (
+            name, rs[0]["task"], rs[0]["kv"].get("mode"), len(rs), mean_std([r["env_steps"] for r in rs])[0] / 1e6,
+            m, sd, sm, ssd, mean_std([r["duration"] for r in rs])[0], mean_std([r["macro"] for r in rs])[0],
+            mean_std([r["collisions"] for r in rs])[0], fmt_reach(rs, 0.7, 0, "M"), fmt_reach(rs, 0.7, 1, "s"),
+            fmt_reach(rs, 0.9, 1, "s"), mean_std([r["rate"] for r in rs])[0]))
+    # issue 22's targets, shipped macro vs shipped primitive per task
+    lines += ["", "## Targets (issue 22, item 5): shipped macro vs shipped primitive", "",
+              "| task | macro duration >= 4 | final: macro - primitive (>= -0.02) | env steps to 0.7: macro / primitive "
+              "(<= 0.5) | seconds to 0.7: macro / primitive (<= 0.25) |", "|---|---|---|---|---|"]
+    tasks = sorted({rs[0]["task"] for rs in exps.values()})
+    for t in tasks:
+        prim = [n for n in exps if exps[n][0]["task"] == t and exps[n][0]["kv"].get("mode") == "primitive" and len(exps[n]) >= 3]
+        mac = [n for n in exps if exps[n][0]["task"] == t and exps[n][0]["kv"].get("mode") == "macro" and len(exps[n]) >= 3]
+        if not prim or not mac:
+            continue
+        p, q = exps[min(prim, key=len)], exps[min(mac, key=len)]
+        dur = mean_std([r["duration"] for r in q])[0]
+        diff = mean_std([r["score"] for r in q])[0] - mean_std([r["score"] for r in p])[0]
+        cells = ["%.2f (%s)" % (dur, "met" if dur >= 4 else "not met"), "%+.3f (%s)" % (diff, "met" if diff >= -0.02 else "not met")]
+        for k, limit in ((0, 0.5), (1, 0.25)):
+            a, b = mean_reach(q, 0.7, k), mean_reach(p, 0.7, k)
+            if a is None:
+                cells.append("macro does not reach 0.7 on every seed (not met)")
+            elif b is None:
+                cells.append("primitive does not reach 0.7 on every seed (met: macro does)")
+            else:
+                cells.append("%.2f (%s)" % (a / b, "met" if a / b <= limit else "not met"))
+        lines.append("| %s (%s vs %s) | %s |" % (t, min(mac, key=len), min(prim, key=len), " | ".join(cells)))
+    lines += ["", "## Configs (resolved, seed 1 of each experiment)", ""]
+    for name in order:
+        lines += ["<details><summary>%s</summary>" % name, "",
+                  "    " + " ".join("%s=%s" % (k, v) for k, v in sorted(exps[name][0]["kv"].items())), "", "</details>"]
+    with open(out_md, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    with open(summary_path, "w") as f:
+        json.dump(summary, f, indent=0, separators=(",", ":"))
+        f.write("\n")
+
+
+if __name__ == "__main__":
+    main()
