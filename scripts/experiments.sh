@@ -112,7 +112,7 @@ HISTORY=(
 )
 
 # Issue 22's long-horizon tasks (--long-horizon). Each mode of each task gets the same tuning
-# budget: its shipped config (3 seeds) and two variants (seed 1 each); a variant that beats the
+# budget: its shipped config (3 seeds) and three variants (seed 1 each); a variant that beats the
 # shipped config's seed 1 would be shipped and rerun with 3 seeds.
 LONG_HORIZON=(
   "spread100_primitive|configs/simple_spread_100_primitive.conf|2000000|"
@@ -121,18 +121,24 @@ LONG_HORIZON=(
   "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
   "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=15|1"
   "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|observe_waypoints=on|1"
+  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|num_minibatches=2|1"
+  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
   "spread_n6_50_primitive_g0.95|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.95|1"
   "spread_n6_50_macro_learned8|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
   "spread_n6_50_primitive_e15|configs/simple_spread_n6_50_primitive.conf|2000000|ppo_epochs=15|1"
   "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on|1"
+  "spread_n6_50_primitive_mb2|configs/simple_spread_n6_50_primitive.conf|2000000|num_minibatches=2|1"
+  "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
   "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
   "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95|1"
   "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
   "reference100_primitive_e15|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
   "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|observe_waypoints=on|1"
+  "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2|1"
+  "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical|1"
 )
 
 [ "$history" -eq 1 ] && EXPERIMENTS+=("${HISTORY[@]}")

@@ -43,8 +43,14 @@ def mean_std(xs):
     return m, math.sqrt(sum((x - m) ** 2 for x in xs) / len(xs))
 
 
+# keys added after some of the runs, at their defaults: left out of the hash, so that runs of the
+# binaries before and after them hash alike
+LATER_DEFAULTS = {"comm_head": "gaussian", "decision_cost": "0"}
+
+
 def config_hash(kv):
-    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items()) if k not in ("seed", "base_seed"))
+    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items())
+                     if k not in ("seed", "base_seed") and LATER_DEFAULTS.get(k) != v)
     return hashlib.sha256(body.encode()).hexdigest()[:16]
 
 
@@ -137,7 +143,7 @@ def main():
         "mean macro-action length in primitive steps (metrics.csv `macro_duration_mean`, mean of the last 10 "
         "updates). Means over seeds (± std over seeds).",
         "",
-        "Tuning budget: per task and mode, the shipped config (3 seeds) and two variants (seed 1 each); a variant that beat "
+        "Tuning budget: per task and mode, the shipped config (3 seeds) and three variants (seed 1 each); a variant that beat "
         "the shipped config's seed 1 would have been shipped in its place and rerun with 3 seeds.",
         "",
         "| experiment | task | mode | seeds | env steps | eval (mean ± std) | normalized (mean ± std) | duration | "

@@ -22,7 +22,8 @@ macmappo_add_test(actor_macro_test
   SOURCES
     actor/macro/controller_test.cc
     actor/macro/macro_env_test.cc
-  LIBS macmappo::actor_macro)
+    actor/worker/rollout_worker_test.cc
+  LIBS macmappo::actor_macro macmappo::actor_worker)
 
 macmappo_add_test(learner_core_test
   SOURCES

@@ -100,7 +100,9 @@ std::vector<float> ScriptedPolicy::Act(const macro::MacroEnv& env, int agent) {
       const int dim = static_cast<int>(st.comm.size()) / n;
       const int goal = st.goal_b[static_cast<size_t>(agent)];
       const int k = goal >= n ? std::min(goal - n, dim - 1) : 0;
-      a.push_back(static_cast<float>(2.0 * (k + 0.5) / dim - 1.0));
+      // (comm_head=categorical: the symbol's index)
+      a.push_back(h.kind == common::HeadKind::kCategorical ? static_cast<float>(k)
+                                                           : static_cast<float>(2.0 * (k + 0.5) / dim - 1.0));
     } else {
       throw std::invalid_argument("--policy scripted: head '" + h.meaning + "' of " + spec.name + " has no script");
     }

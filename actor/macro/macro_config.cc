@@ -52,7 +52,7 @@ const std::vector<std::string>& MacroKeys() {
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
       "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd",
       "avoid_radius",  "avoid_gain",      "observe_waypoints", "observe_time", "end_on_comm_change",
-      "end_on_teammate_waypoint", "learned_duration"};
+      "end_on_teammate_waypoint", "learned_duration", "comm_head", "decision_cost"};
   return kKeys;
 }
 
@@ -84,7 +84,9 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"observe_time", ObserveExtraName(c.observe_time)},
           {"end_on_comm_change", b(c.end_on_comm_change)},
           {"end_on_teammate_waypoint", num(c.end_on_teammate_waypoint)},
-          {"learned_duration", b(c.learned_duration)}};
+          {"learned_duration", b(c.learned_duration)},
+          {"comm_head", c.comm_categorical ? "categorical" : "gaussian"},
+          {"decision_cost", num(c.decision_cost)}};
 }
 
 double MacroConfig::EffectiveAxisTolerance() const {
@@ -118,6 +120,15 @@ void MacroConfig::Validate() const {
   if (learned_duration && primitive) {
     bad("learned_duration chooses how long a macro-action commits; primitive actions last one step (allowed "
         "with mode=primitive: learned_duration=false)");
+  }
+  if (!(decision_cost >= 0.0 && std::isfinite(decision_cost))) bad("decision_cost must be >= 0 (0: off)");
+  if (decision_cost > 0.0 && primitive) {
+    bad("decision_cost charges each macro-action's decision; primitive agents decide every step (allowed with "
+        "mode=primitive: decision_cost=0)");
+  }
+  if (comm_categorical && primitive) {
+    bad("comm_head=categorical chooses the macro-action's comm head; primitive agents always speak through a "
+        "categorical (allowed with mode=primitive: comm_head=gaussian, the default)");
   }
   if (observe_waypoints != ObserveExtra::kOff && primitive) {
     bad(std::string("observe_waypoints=") + ObserveExtraName(observe_waypoints) +
@@ -184,6 +195,10 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
       c.end_on_teammate_waypoint = ParseDouble(k, v, 0.0, 1e6);
     } else if (k == "learned_duration") {
       c.learned_duration = ParseBool(k, v);
+    } else if (k == "decision_cost") {
+      c.decision_cost = ParseDouble(k, v, 0.0, 1e6);
+    } else if (k == "comm_head") {
+      c.comm_categorical = ParseChoice(k, v, {"gaussian", "categorical"}) == "categorical";
     } else {
       used = false;
     }

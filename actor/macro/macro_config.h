@@ -71,6 +71,15 @@ struct MacroConfig {
   // - 1)) instead of max_macro_steps: the policy chooses how long to commit (reaching the waypoint
   // or an event still ends it sooner); gamma^tau follows the realized length.
   bool learned_duration = false;
+  // The comm head of a speaking agent (macro only): gaussian (default) = one value c in [-1, 1]
+  // binned into dim_c symbols; categorical = a Categorical over the dim_c symbols, as primitive
+  // agents speak.
+  bool comm_categorical = false;
+  // Deliberation cost (macro only; Harb et al. 2018, "When Waiting Is Not an Option"): every
+  // macro-action of a moving agent pays this much reward at its first step, so re-planning has a
+  // price and a learned duration need not collapse to one step. A training shaping: evaluation
+  // episodes (RolloutWorker::Evaluate) do not pay it, nor do the env's upstream returns.
+  double decision_cost = 0.0;  // [reward units per decision], >= 0; 0: off
 
   // Throws std::invalid_argument naming the first bad field and what is allowed.
   void Validate() const;
@@ -82,7 +91,8 @@ struct MacroConfig {
 // waypoint_radius, reach_tolerance, axis_tolerance, max_macro_steps, comm_hold_steps,
 // macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd, avoid_radius, avoid_gain,
 // observe_waypoints,
-// observe_time) to `config` and removes them from `kv`. Throws std::invalid_argument naming the
+// observe_time, end_on_comm_change, end_on_teammate_waypoint, learned_duration, comm_head,
+// decision_cost) to `config` and removes them from `kv`. Throws std::invalid_argument naming the
 // key on a bad value.
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);
 

@@ -84,10 +84,14 @@ common::TaskSpec MakeTaskSpec(const env::EnvSpec& spec, const MacroConfig& confi
     s.obs_offset = t.state_dim;
     t.state_dim += s.obs_dim;
     if (!config.primitive) {
-      // macro: waypoint in [-1, 1]^2 and / or one comm value in [-1, 1]
+      // macro: waypoint in [-1, 1]^2 and / or one comm value in [-1, 1] (comm_head=categorical: a
+      // symbol index)
       if (a.moves) s.heads.push_back(ActionHead{HeadKind::kGaussian, 2, "waypoint"});
       if (a.moves && config.learned_duration) s.heads.push_back(ActionHead{HeadKind::kGaussian, 1, "duration"});
-      if (a.speaks) s.heads.push_back(ActionHead{HeadKind::kGaussian, 1, "comm"});
+      if (a.speaks) {
+        s.heads.push_back(config.comm_categorical ? ActionHead{HeadKind::kCategorical, a.comm_dim, "comm"}
+                                                  : ActionHead{HeadKind::kGaussian, 1, "comm"});
+      }
     } else if (spec.params.continuous_actions) {
       s.heads.push_back(ActionHead{HeadKind::kGaussian, a.continuous_dim, "box"});
     } else {
@@ -264,6 +268,8 @@ void MacroEnv::SetAction(int agent, std::span<const float> action, float log_pro
                                     std::to_string(v) + " out of range (allowed: integers 0.." +
                                     std::to_string(h.size - 1) + ")");
       }
+      // a macro-action's categorical comm head (comm_head=categorical) says the symbol itself
+      if (!config_.primitive && h.meaning == "comm") m.symbol = static_cast<int>(v);
       ++k;
       continue;
     }
@@ -458,6 +464,12 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
     env_.Step();
     ++result.primitive_steps;
     StepRewards();
+    // decision_cost: each moving agent's macro-action pays it at its first step
+    if (config_.decision_cost > 0.0 && !config_.primitive) {
+      for (int i = 0; i < n; ++i) {
+        if (agents_[i].moves && agents_[i].steps == 0) step_rewards_[i] -= config_.decision_cost;
+      }
+    }
 
     // accumulate: R += gamma^k r, C += gamma^k c
     const auto env_r = env_.rewards();

@@ -82,7 +82,9 @@ int64_t RolloutWorker::Step(std::vector<FinishedEpisode>& out) {
 
 void RolloutWorker::Evaluate(int episodes, uint64_t eval_seed, std::vector<FinishedEpisode>& out,
                              bool deterministic) {
-  macro::MacroEnv env(scenario_, params_, macro_, eval_seed, -1);
+  macro::MacroConfig eval_macro = macro_;
+  eval_macro.decision_cost = 0.0;  // a training shaping: evaluations measure the task
+  macro::MacroEnv env(scenario_, params_, eval_macro, eval_seed, -1);
   std::vector<macro::MacroEnv*> ptrs{&env};
   std::vector<common::MacroTransition> running;
   int done = 0;

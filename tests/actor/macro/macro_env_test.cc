@@ -87,6 +87,8 @@ MacroConfig ConfigFor(const std::string& mode) {
   if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
   if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
   if (mode == "learned_duration") c.learned_duration = true;
+  if (mode == "comm_categorical") c.comm_categorical = true;
+  if (mode == "decision_cost") c.decision_cost = 0.25;
   if (mode == "events") {  // event-driven termination on both conditions
     c.end_on_comm_change = true;
     c.end_on_teammate_waypoint = 0.2;
@@ -159,7 +161,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration", "comm_categorical", "decision_cost"}) {
       cases.push_back({s, m});
     }
   }
@@ -436,6 +438,132 @@ TEST(MacroConfigTest, LearnedDurationNeedsMacroMode) {
     FAIL() << "accepted learned_duration in primitive mode";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("learned_duration=false"), std::string::npos) << e.what();
+  }
+}
+
+// comm_head=categorical: a speaking agent's comm head is a Categorical over the dim_c symbols and
+// the index it picks is the symbol it holds, which the env puts in its comm state (one-hot) and
+// the listener hears; the Gaussian comm value's bins are not used.
+TEST(MacroEnvTest, ACategoricalCommHeadSaysTheSymbolItPicks) {
+  MacroConfig c;
+  c.comm_categorical = true;
+  c.comm_hold_steps = 2;
+  MacroEnv e("simple_speaker_listener", Params("simple_speaker_listener"), c, 4);
+  const common::AgentTaskSpec& speaker = e.task().agents[0];
+  ASSERT_EQ(speaker.heads.size(), 1u);
+  EXPECT_EQ(speaker.heads[0].kind, common::HeadKind::kCategorical);
+  EXPECT_EQ(speaker.heads[0].meaning, "comm");
+  EXPECT_EQ(speaker.heads[0].size, 3);
+  EXPECT_EQ(speaker.action_dim(), 1);
+  EXPECT_EQ(e.task().agents[1].heads[0].kind, common::HeadKind::kGaussian) << "the listener's waypoint";
+  for (const int symbol : {2, 0, 1}) {
+    const auto decides = [&](int i) { return std::find(e.deciding().begin(), e.deciding().end(), i) != e.deciding().end(); };
+    ASSERT_TRUE(decides(0));
+    e.SetAction(0, std::vector<float>{static_cast<float>(symbol)});
+    common::TransitionBatch out;
+    for (int guard = 0; guard < 4; ++guard) {  // until the speaker's hold of 2 steps ends
+      if (decides(1)) e.SetAction(1, std::vector<float>{0.0f, 0.0f});
+      e.Advance(out);
+      if (decides(0)) break;
+    }
+    ASSERT_TRUE(decides(0)) << "the speaker's hold did not end";
+    EXPECT_EQ(e.comm_symbol(0), symbol);
+    const std::vector<double>& comm = e.env().state().comm;
+    const size_t dim = comm.size() / 2;
+    for (size_t d = 0; d < dim; ++d) EXPECT_EQ(comm[d], d == static_cast<size_t>(symbol) ? 1.0 : 0.0) << "symbol " << symbol;
+    const auto spoke = std::find_if(out.begin(), out.end(), [](const MacroTransition& t) { return t.agent == 0; });
+    ASSERT_NE(spoke, out.end());
+    EXPECT_EQ(spoke->action, std::vector<float>{static_cast<float>(symbol)});
+    EXPECT_EQ(spoke->duration, 2);
+  }
+  for (const float bad : {3.0f, -1.0f, 0.5f}) {
+    try {
+      e.SetAction(0, std::vector<float>{bad});
+      FAIL() << "accepted comm index " << bad;
+    } catch (const std::invalid_argument& x) {
+      EXPECT_NE(std::string(x.what()).find("allowed: integers 0..2"), std::string::npos) << x.what();
+    }
+  }
+}
+
+// decision_cost: on CraftedSpread with the same actions, every macro-action's reward is the one
+// without the cost less the cost at its first step (gamma^0: the discounted sum too), and the
+// env's own returns are untouched.
+TEST(MacroEnvTest, ADecisionCostIsPaidAtEachMacroActionsFirstStep) {
+  MacroConfig charged;
+  charged.decision_cost = 0.5;
+  MacroEnv plain = CraftedSpread(false), paid = CraftedSpread(false, charged);
+  std::vector<MacroTransition> a, b;
+  for (int round = 0; round < 6; ++round) {
+    common::TransitionBatch oa, ob;
+    if (round == 0) {
+      AdvanceStayAndCross(plain, oa);
+      AdvanceStayAndCross(paid, ob);
+    } else {
+      ASSERT_EQ(plain.deciding(), paid.deciding());
+      for (int i : plain.deciding()) {
+        const std::vector<float> w = {0.1f * static_cast<float>(round), -0.2f};
+        plain.SetAction(i, w);
+        paid.SetAction(i, w);
+      }
+      plain.Advance(oa);
+      paid.Advance(ob);
+    }
+    a.insert(a.end(), oa.begin(), oa.end());
+    b.insert(b.end(), ob.begin(), ob.end());
+  }
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GE(a.size(), 6u);
+  for (size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].agent, b[k].agent);
+    ASSERT_EQ(a[k].duration, b[k].duration);
+    EXPECT_NEAR(b[k].reward_undiscounted, a[k].reward_undiscounted - 0.5, 1e-12) << "transition " << k;
+    EXPECT_NEAR(b[k].reward, a[k].reward - 0.5, 1e-12) << "transition " << k;
+  }
+  EXPECT_EQ(plain.env().global_reward(), paid.env().global_reward());
+}
+
+TEST(MacroConfigTest, DecisionCostParsesAndNeedsMacroMode) {
+  common::KeyValues kv = {{"decision_cost", "0.1"}};
+  MacroConfig c;
+  ApplyMacroOverrides(kv, c);
+  EXPECT_DOUBLE_EQ(c.decision_cost, 0.1);
+  for (const char* bad : {"-1", "nan", "x"}) {
+    kv = {{"decision_cost", bad}};
+    MacroConfig d;
+    EXPECT_THROW(ApplyMacroOverrides(kv, d), std::invalid_argument) << bad;
+  }
+  kv = {{"decision_cost", "0.1"}, {"mode", "primitive"}};
+  try {
+    MacroConfig p;
+    ApplyMacroOverrides(kv, p);
+    FAIL() << "accepted decision_cost in primitive mode";
+  } catch (const std::invalid_argument& x) {
+    EXPECT_NE(std::string(x.what()).find("decision_cost=0"), std::string::npos) << x.what();
+  }
+}
+
+TEST(MacroConfigTest, CommHeadParsesAndNeedsMacroMode) {
+  common::KeyValues kv = {{"comm_head", "categorical"}};
+  MacroConfig c;
+  ApplyMacroOverrides(kv, c);
+  EXPECT_TRUE(c.comm_categorical);
+  EXPECT_EQ(MacroConfigToKeyValues(c).at("comm_head"), "categorical");
+  kv = {{"comm_head", "softmax"}};
+  try {
+    ApplyMacroOverrides(kv, c);
+    FAIL() << "accepted comm_head=softmax";
+  } catch (const std::invalid_argument& x) {
+    EXPECT_NE(std::string(x.what()).find("comm_head"), std::string::npos) << x.what();
+    EXPECT_NE(std::string(x.what()).find("categorical"), std::string::npos) << x.what();
+  }
+  kv = {{"comm_head", "categorical"}, {"mode", "primitive"}};
+  try {
+    MacroConfig p;
+    ApplyMacroOverrides(kv, p);
+    FAIL() << "accepted comm_head=categorical in primitive mode";
+  } catch (const std::invalid_argument& x) {
+    EXPECT_NE(std::string(x.what()).find("comm_head=gaussian"), std::string::npos) << x.what();
   }
 }
 

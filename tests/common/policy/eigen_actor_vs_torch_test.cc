@@ -45,7 +45,7 @@ TEST(ActorLayoutTest, ListsTheLibTorchActorsParametersInOrder) {
 
 struct Case {
   std::string scenario;
-  std::string heads;  // macro | duration | discrete | continuous
+  std::string heads;  // macro | duration | comm_categorical | discrete | continuous
 };
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.scenario << "/" << c.heads; }
@@ -60,6 +60,7 @@ TEST_P(EigenVsTorchTest, MeansArgmaxAndLogProbsAgree) {
   actor::macro::MacroConfig macro;
   macro.primitive = c.heads == "discrete" || c.heads == "continuous";
   macro.learned_duration = c.heads == "duration";
+  macro.comm_categorical = c.heads == "comm_categorical";  // Gaussian waypoint beside a Categorical comm
   actor::macro::MacroEnv env(c.scenario, params, macro, 3);
   const TaskSpec& task = env.task();
   PolicyConfig pc;
@@ -119,7 +120,7 @@ TEST_P(EigenVsTorchTest, MeansArgmaxAndLogProbsAgree) {
 std::vector<Case> AllCases() {
   std::vector<Case> out;
   for (const std::string& s : actor::env::ScenarioNames()) {
-    for (const char* h : {"macro", "duration", "discrete", "continuous"}) out.push_back({s, h});
+    for (const char* h : {"macro", "duration", "comm_categorical", "discrete", "continuous"}) out.push_back({s, h});
   }
   return out;
 }
