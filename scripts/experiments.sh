@@ -123,6 +123,8 @@ LONG_HORIZON=(
   "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|observe_waypoints=on|1"
   "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|num_minibatches=2|1"
   "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
+  "spread100_primitive_lr1e-3|configs/simple_spread_100_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3|1"
+  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_mapping=absolute waypoint_scale=1|1"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
   "spread_n6_50_primitive_g0.95|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.95|1"

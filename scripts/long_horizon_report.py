@@ -18,21 +18,14 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from results_report import read_kv  # noqa: E402  (config.txt as key=value)
+
 ANCHORS = json.load(open(os.path.join(HERE, "..", "docs", "data", "anchors.json")))
 TASK_OF = {("simple_spread", "100", "3"): "spread_100", ("simple_spread", "50", "6"): "spread_n6_50",
            ("simple_reference", "100", None): "reference_100"}
 CURVE = {"team_return": "eval_team_return", "return": "eval_return"}
 LEVELS = (0.7, 0.9)
-
-
-def read_kv(path):
-    kv = {}
-    for line in open(path):
-        line = line.strip()
-        if line and not line.startswith("#") and "=" in line:
-            k, v = line.split("=", 1)
-            kv[k] = v
-    return kv
 
 
 def mean_std(xs):
