@@ -112,35 +112,46 @@ HISTORY=(
 )
 
 # Issue 22's long-horizon tasks (--long-horizon). Each mode of each task gets the same tuning
-# budget: its shipped config (3 seeds) and three variants (seed 1 each); a variant that beats the
-# shipped config's seed 1 would be shipped and rerun with 3 seeds.
+# budget: its starting config and three variants, seed 1 each (spread_100 four); the best seed 1
+# is shipped (macro: the best whose realized mean duration is at least 4 steps, what the targets
+# ask) and trained with 3 seeds. The winners replaced the starting configs of spread_100
+# primitive (lr 1e-3, from 7e-4), spread_n6_50 primitive (gamma 0.95, from 0.9) and
+# reference_100 primitive (10 epochs, from 15); the variants below name what they change from
+# the shipped configs, so each reproduces its run.
 LONG_HORIZON=(
   "spread100_primitive|configs/simple_spread_100_primitive.conf|2000000|"
   "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
-  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|gamma=0.95|1"
+  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|gamma=0.95 lr=7e-4 critic_lr=7e-4|1"
   "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
-  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=15|1"
+  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=15 lr=7e-4 critic_lr=7e-4|1"
   "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|observe_waypoints=on|1"
-  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|num_minibatches=2|1"
+  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|num_minibatches=2 lr=7e-4 critic_lr=7e-4|1"
   "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
-  "spread100_primitive_lr1e-3|configs/simple_spread_100_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3|1"
+  "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr=7e-4 critic_lr=7e-4|1"
   "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_mapping=absolute waypoint_scale=1|1"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
-  "spread_n6_50_primitive_g0.95|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.95|1"
+  "spread_n6_50_primitive_g0.9|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.9|1"
   "spread_n6_50_macro_learned8|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
-  "spread_n6_50_primitive_e15|configs/simple_spread_n6_50_primitive.conf|2000000|ppo_epochs=15|1"
+  "spread_n6_50_primitive_e15|configs/simple_spread_n6_50_primitive.conf|2000000|ppo_epochs=15 gamma=0.9|1"
   "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on|1"
-  "spread_n6_50_primitive_mb2|configs/simple_spread_n6_50_primitive.conf|2000000|num_minibatches=2|1"
+  "spread_n6_50_primitive_mb2|configs/simple_spread_n6_50_primitive.conf|2000000|num_minibatches=2 gamma=0.9|1"
   "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
   "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
-  "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95|1"
+  "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95 ppo_epochs=15|1"
   "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
+  # (the config trained 15 epochs before the sweep: an "e15" variant was a second run of its seed
+  # 1, kept as a measure of run-to-run noise (e15_rerun); e10 won and is shipped)
   "reference100_primitive_e15|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
+  "reference100_primitive_e15_rerun|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
   "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|observe_waypoints=on|1"
-  "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2|1"
+  "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2 ppo_epochs=15|1"
   "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical|1"
+  # the 25-step comm tasks with the categorical comm head (their primitive runs and the shipped
+  # macro ones are docs/results.md's, in docs/data/results_runs.json)
+  "reference_macro_catcomm|configs/simple_reference_macro.conf|2000000|comm_head=categorical"
+  "speaker_listener_macro_catcomm|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical"
 )
 
 [ "$history" -eq 1 ] && EXPERIMENTS+=("${HISTORY[@]}")

@@ -23,7 +23,13 @@ from results_report import read_kv  # noqa: E402  (config.txt as key=value)
 
 ANCHORS = json.load(open(os.path.join(HERE, "..", "docs", "data", "anchors.json")))
 TASK_OF = {("simple_spread", "100", "3"): "spread_100", ("simple_spread", "50", "6"): "spread_n6_50",
-           ("simple_reference", "100", None): "reference_100"}
+           ("simple_reference", "100", None): "reference_100",
+           ("simple_reference", "25", None): "reference", ("simple_speaker_listener", "25", None): "speaker_listener"}
+LONG = ("spread_100", "spread_n6_50", "reference_100")
+# the 25-step comm tasks: the primitive and shipped macro runs of docs/results.md
+RESULTS_RUNS = os.path.join(HERE, "..", "docs", "data", "results_runs.json")
+SHORT = {"reference": ("reference_primitive", "reference_macro"),
+         "speaker_listener": ("speaker_listener_primitive", "speaker_listener_macro")}
 CURVE = {"team_return": "eval_team_return", "return": "eval_return"}
 LEVELS = (0.7, 0.9)
 
@@ -157,7 +163,7 @@ def main():
     lines += ["", "## Targets (issue 22, item 5): shipped macro vs shipped primitive", "",
               "| task | macro duration >= 4 | final: macro - primitive (>= -0.02) | env steps to 0.7: macro / primitive "
               "(<= 0.5) | seconds to 0.7: macro / primitive (<= 0.25) |", "|---|---|---|---|---|"]
-    tasks = sorted({rs[0]["task"] for rs in exps.values()})
+    tasks = sorted({rs[0]["task"] for rs in exps.values() if rs[0]["task"] in LONG})
     for t in tasks:
         prim = [n for n in exps if exps[n][0]["task"] == t and exps[n][0]["kv"].get("mode") == "primitive" and len(exps[n]) >= 3]
         mac = [n for n in exps if exps[n][0]["task"] == t and exps[n][0]["kv"].get("mode") == "macro" and len(exps[n]) >= 3]
@@ -176,6 +182,29 @@ def main():
             else:
                 cells.append("%.2f (%s)" % (a / b, "met" if a / b <= limit else "not met"))
         lines.append("| %s (%s vs %s) | %s |" % (t, min(mac, key=len), min(prim, key=len), " | ".join(cells)))
+    # the 25-step comm tasks: macro within 0.03 of primitive's final score
+    old = json.load(open(RESULTS_RUNS)) if os.path.exists(RESULTS_RUNS) else []
+    short_lines = []
+    for t, (prim_name, macro_name) in SHORT.items():
+        a = ANCHORS[t]
+        norm = lambda v: (v - a["random"]) / (a["scripted"] - a["random"])
+        prim = [norm(r["eval"][a["metric"] + "_mean"]) for r in old if r["experiment"] == prim_name]
+        shipped = [norm(r["eval"][a["metric"] + "_mean"]) for r in old if r["experiment"] == macro_name]
+        ours = [n for n in exps if exps[n][0]["task"] == t]
+        if not prim or not ours:
+            continue
+        pm = mean_std(prim)
+        for n in ours:
+            qm = mean_std([r["score"] for r in exps[n]])
+            short_lines.append("| %s | %s (%d seeds) %.3f ± %.3f | %s %.3f ± %.3f | %s %.3f | %+.3f (%s) |" % (
+                t, n, len(exps[n]), qm[0], qm[1], prim_name, pm[0], pm[1], macro_name, mean_std(shipped)[0],
+                qm[0] - pm[0], "met" if qm[0] - pm[0] >= -0.03 else "not met"))
+    if short_lines:
+        lines += ["", "## The 25-step comm tasks (issue 22, item 5: macro within 0.03 of primitive)", "",
+                  "Primitive and the shipped macro config: the 3-seed runs of docs/results.md "
+                  "(`docs/data/results_runs.json`, an earlier binary); normalized with the same anchors.", "",
+                  "| task | macro | primitive | shipped macro (Gaussian comm) | macro - primitive (>= -0.03) |",
+                  "|---|---|---|---|---|"] + short_lines
     lines += ["", "## Configs (resolved, seed 1 of each experiment)", ""]
     for name in order:
         lines += ["<details><summary>%s</summary>" % name, "",
