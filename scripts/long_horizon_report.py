@@ -175,7 +175,9 @@ def main():
         cells = ["%.2f (%s)" % (dur, "met" if dur >= 4 else "not met"), "%+.3f (%s)" % (diff, "met" if diff >= -0.02 else "not met")]
         for k, limit in ((0, 0.5), (1, 0.25)):
             a, b = mean_reach(q, 0.7, k), mean_reach(p, 0.7, k)
-            if a is None:
+            if a is None and b is None:
+                cells.append("neither reaches 0.7 on every seed within the budget (not evaluated)")
+            elif a is None:
                 cells.append("macro does not reach 0.7 on every seed (not met)")
             elif b is None:
                 cells.append("primitive does not reach 0.7 on every seed (met: macro does)")
@@ -205,6 +207,10 @@ def main():
                   "(`docs/data/results_runs.json`, an earlier binary); normalized with the same anchors.", "",
                   "| task | macro | primitive | shipped macro (Gaussian comm) | macro - primitive (>= -0.03) |",
                   "|---|---|---|---|---|"] + short_lines
+    # the hand-written part (what the figures say, what was tried), as it is
+    notes = os.path.join(os.path.dirname(out_md), "results_long_horizon_notes.md")
+    if os.path.exists(notes):
+        lines += ["", open(notes).read().rstrip()]
     lines += ["", "## Configs (resolved, seed 1 of each experiment)", ""]
     for name in order:
         lines += ["<details><summary>%s</summary>" % name, "",
