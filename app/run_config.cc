@@ -1,11 +1,13 @@
 #include "app/run_config.h"
 
 #include <fstream>
+#include <string>
 #include <stdexcept>
 
 #include "actor/env/env.h"
 #include "actor/macro/macro_env.h"
 #include "common/policy_overrides.h"
+#include "spdlog/spdlog.h"
 
 namespace macmappo::app {
 
@@ -129,6 +131,20 @@ void RunConfig::SetPacing(int workers) {
   const int64_t share = (batch_steps + workers - 1) / workers;
   const int64_t episode = static_cast<int64_t>(params.max_cycles) * server.num_envs_per_worker;
   server.env_steps_per_version = ((share + episode - 1) / episode) * episode;
+  // A worker's envs start together and (fixed-length episodes) end together: it hands in whole
+  // waves of num_envs x max_cycles env steps. Rounded up to waves, the workers' shares can add up
+  // to more than a batch; the excess piles up and is dropped once older than max_policy_lag.
+  if (server.env_steps_per_version * workers > batch_steps) {
+    spdlog::warn("pacing: each of the {} workers hands in whole waves of {} envs x max_cycles {} = {} env steps, so one "
+                 "policy version gets {} env steps for a batch of {}: the excess ages past max_policy_lag and is "
+                 "dropped as stale (accounting.json); {}",
+                 workers, server.num_envs_per_worker, params.max_cycles, episode, server.env_steps_per_version * workers,
+                 batch_steps,
+                 share >= params.max_cycles
+                     ? "num_envs <= " + std::to_string(share / params.max_cycles) + " or batch_size >= " +
+                           std::to_string(episode * workers) + " keeps every env step"
+                     : "batch_size >= " + std::to_string(episode * workers) + " keeps every env step");
+  }
 }
 
 }  // namespace macmappo::app

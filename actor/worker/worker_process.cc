@@ -104,21 +104,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   // env steps per version before pausing: the ConfigReply's, then each broadcast's (a growing
   // batch grows it); 0: unpaced
   int64_t pace_steps = run.env_steps_per_version;
-  // The envs start together and (in fixed-length scenarios) end together, so a worker hands in its
-  // episodes in waves of up to num_envs x max_cycles env steps; a wave larger than its share of a
-  // batch overshoots the share, and what the learner cannot train before it is max_policy_lag
-  // versions old is dropped as stale. Said once, with the ways out.
-  const int64_t wave = static_cast<int64_t>(wc.num_envs) * env_cfg.params.max_cycles;
-  bool warned_wave = false;
   const auto follow_pacing = [&](const common::WeightsMessage& w) {
     if (run.env_steps_per_version > 0 && w.env_steps_per_version > 0) pace_steps = w.env_steps_per_version;
-    if (!warned_wave && pace_steps > 0 && wave > pace_steps) {
-      warned_wave = true;
-      spdlog::warn("worker {}: its {} envs finish up to {} env steps at once ({} x max_cycles {}), more than its share "
-                   "of a batch ({} env steps): it runs ahead of the learner and part of its data may be dropped as "
-                   "stale (see accounting.json); fewer envs (num_envs) or a larger batch_size keep it in step",
-                   wc.worker_id, wc.num_envs, wave, wc.num_envs, env_cfg.params.max_cycles, pace_steps);
-    }
   };
   follow_pacing(hreply->hello->weights);
 
