@@ -132,18 +132,20 @@ void RunConfig::SetPacing(int workers) {
   const int64_t episode = static_cast<int64_t>(params.max_cycles) * server.num_envs_per_worker;
   server.env_steps_per_version = ((share + episode - 1) / episode) * episode;
   // A worker's envs start together and (fixed-length episodes) end together: it hands in whole
-  // waves of num_envs x max_cycles env steps. Rounded up to waves, the workers' shares can add up
-  // to more than a batch; the excess piles up and is dropped once older than max_policy_lag.
-  if (server.env_steps_per_version * workers > batch_steps) {
+  // waves of num_envs x max_cycles env steps, so its share is rounded up to waves. Rounded past the
+  // share, one version gets more than a batch; the excess piles up and is dropped once older than
+  // max_policy_lag. Named, with the largest num_envs whose waves make up the share exactly.
+  if (server.env_steps_per_version > share) {
+    int fit = 0;
+    for (int e = server.num_envs_per_worker; e >= 1 && fit == 0; --e) {
+      if (share % (static_cast<int64_t>(e) * params.max_cycles) == 0) fit = e;
+    }
+    const std::string bigger = "batch_size >= " + std::to_string(episode * workers);
     spdlog::warn("pacing: each of the {} workers hands in whole waves of {} envs x max_cycles {} = {} env steps, so one "
                  "policy version gets {} env steps for a batch of {}: the excess ages past max_policy_lag and is "
-                 "dropped as stale (accounting.json); {}",
+                 "dropped as stale (accounting.json); {} keeps every env step",
                  workers, server.num_envs_per_worker, params.max_cycles, episode, server.env_steps_per_version * workers,
-                 batch_steps,
-                 share >= params.max_cycles
-                     ? "num_envs <= " + std::to_string(share / params.max_cycles) + " or batch_size >= " +
-                           std::to_string(episode * workers) + " keeps every env step"
-                     : "batch_size >= " + std::to_string(episode * workers) + " keeps every env step");
+                 batch_steps, fit > 0 ? "num_envs=" + std::to_string(fit) + " or " + bigger : bigger);
   }
 }
 

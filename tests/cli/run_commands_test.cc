@@ -57,7 +57,7 @@ TEST(TrainCommandTest, WorkersWhoseWavesOfEpisodesOvershootABatchAreNamed) {
                               "env steps for a batch of 1600"),
                 std::string::npos)
           << r.output;
-      EXPECT_NE(r.output.find("num_envs <= 8 or batch_size >= 3200"), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("num_envs=8 or batch_size >= 3200 keeps every env step"), std::string::npos) << r.output;
     } else {
       EXPECT_EQ(at, std::string::npos) << r.output;
     }
