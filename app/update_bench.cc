@@ -183,7 +183,9 @@ std::string OpKind(const std::string& name, const std::string& backward_node, co
       {"aten::mm", "matmul"}, {"aten::addmm", "matmul"}, {"aten::bmm", "matmul"}, {"aten::baddbmm", "matmul"},
       {"aten::native_layer_norm", "layer_norm"}, {"aten::native_layer_norm_backward", "layer_norm"},
       {"aten::tanh", "activation"}, {"aten::tanh_backward", "activation"}, {"aten::relu", "activation"},
-      {"aten::threshold_backward", "activation"}};
+      {"aten::threshold_backward", "activation"},
+      // the fused activation + LayerNorm (common/nets/act_norm.h), forward and backward
+      {"macmappo::act_layer_norm", "act_layer_norm"}, {"macmappo::act_layer_norm_backward", "act_layer_norm"}};
   if (scope == "macmappo::optimizer") return "optimizer";
   if (const auto it = by_name.find(name); it != by_name.end()) return it->second;
   if (!backward_node.empty()) {

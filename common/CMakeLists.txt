@@ -40,6 +40,7 @@ target_link_libraries(macmappo_common_policy PUBLIC macmappo::common Eigen3::Eig
 # macmappo::common_nets — the LibTorch networks the learner trains. Only targets that need
 # LibTorch link it.
 macmappo_add_library(common_nets
+  nets/act_norm.cc
   nets/networks.cc
   nets/policy_bank.cc
 )

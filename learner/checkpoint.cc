@@ -113,19 +113,21 @@ void Learner::SaveTo(const std::string& dir) {
     ar.write("actor" + std::to_string(r), a);
     ar.write("actor_opt" + std::to_string(r), o);
   }
-  for (size_t c = 0; c < impl_->critics.size(); ++c) {
+  // the critic ensemble as separate critics and optimizers (the format from before it)
+  const auto critic_adam = [&](common::Critic& c) {
+    return std::make_unique<torch::optim::Adam>(
+        c->parameters(), torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps));
+  };
+  for (int m = 0; m < impl_->critics->members(); ++m) {
+    const std::string kind = m < impl_->n_critics ? "critic" : "cost_critic", c_str = std::to_string(m % impl_->n_critics);
+    common::Critic c = impl_->critics->Member(m);
+    const auto opt = critic_adam(c);
+    impl_->critic_flat->ExportMember(m, *opt);
     torch::serialize::OutputArchive a, o;
-    impl_->critics[c]->save(a);
-    impl_->critic_opts[c]->save(o);
-    ar.write("critic" + std::to_string(c), a);
-    ar.write("critic_opt" + std::to_string(c), o);
-  }
-  for (size_t c = 0; c < impl_->cost_critics.size(); ++c) {
-    torch::serialize::OutputArchive a, o;
-    impl_->cost_critics[c]->save(a);
-    impl_->cost_critic_opts[c]->save(o);
-    ar.write("cost_critic" + std::to_string(c), a);
-    ar.write("cost_critic_opt" + std::to_string(c), o);
+    c->save(a);
+    opt->save(o);
+    ar.write(kind + c_str, a);
+    ar.write(kind + "_opt" + c_str, o);
   }
   ar.write("shuffle_rng", impl_->shuffle_gen.get_state());
   ar.save_to((d / "model.pt").string());
@@ -180,25 +182,24 @@ void Learner::LoadFrom(const std::string& dir) {
     policy_->actor(r)->load(a);
     impl_->actor_opts[r]->load(o);
   }
-  for (size_t c = 0; c < impl_->critics.size(); ++c) {
+  const auto critic_adam = [&](common::Critic& c) {
+    return std::make_unique<torch::optim::Adam>(
+        c->parameters(), torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps));
+  };
+  for (int m = 0; m < impl_->critics->members(); ++m) {
+    const std::string kind = m < impl_->n_critics ? "critic" : "cost_critic", c_str = std::to_string(m % impl_->n_critics);
+    common::Critic c = impl_->critics->Member(m);
+    const auto opt = critic_adam(c);
     torch::serialize::InputArchive a, o;
-    ar.read("critic" + std::to_string(c), a);
-    ar.read("critic_opt" + std::to_string(c), o);
-    impl_->critics[c]->load(a);
-    impl_->critic_opts[c]->load(o);
-  }
-  for (size_t c = 0; c < impl_->cost_critics.size(); ++c) {
-    torch::serialize::InputArchive a, o;
-    ar.read("cost_critic" + std::to_string(c), a);
-    ar.read("cost_critic_opt" + std::to_string(c), o);
-    impl_->cost_critics[c]->load(a);
-    impl_->cost_critic_opts[c]->load(o);
+    ar.read(kind + c_str, a);
+    ar.read(kind + "_opt" + c_str, o);
+    c->load(a);
+    opt->load(o);
+    impl_->critic_flat->ImportMember(m, *opt);
   }
   // Module::load replaced the parameters' storage and Adam::load the moments: back into the
   // flat buffers the update steps through
-  for (auto* flats : {&impl_->actor_flat, &impl_->critic_flat, &impl_->cost_critic_flat}) {
-    for (auto& f : *flats) f->Relink();
-  }
+  for (auto& f : impl_->actor_flat) f->Relink();
   torch::Tensor rng_state;
   ar.read("shuffle_rng", rng_state);
   impl_->shuffle_gen.set_state(rng_state);

@@ -2,6 +2,9 @@
 // moments of a torch::optim::Adam are re-pointed into flat buffers, so zeroing, gradient clipping
 // and the Adam step are a few whole-buffer ops instead of several per parameter tensor (the
 // networks here have 12-13 small tensors each, and per-op overhead dominated those phases).
+// An ensemble of M networks stacked on a leading dim (common::CriticEnsemble): member m's part
+// of each parameter is the m-th of its M equal slices; each member clips its own gradient norm
+// and keeps its own step count, as M separate optimizers would.
 #pragma once
 
 #include <torch/torch.h>
@@ -15,45 +18,71 @@ class FlatAdam {
   // `opt` (one parameter group, no weight decay, no amsgrad; else std::invalid_argument) keeps
   // its per-parameter state objects, now views of the flat moments, so saving and loading it
   // works as before; it must outlive this object. Call before its first step.
-  explicit FlatAdam(torch::optim::Adam& opt);
+  // With `members` > 1 every parameter's first dim must be `members` (else std::invalid_argument).
+  explicit FlatAdam(torch::optim::Adam& opt, int members = 1);
 
   void ZeroGrad();
   // Scales the gradients so their global 2-norm is at most `max_norm` (as
-  // torch::nn::utils::clip_grad_norm_); returns the norm before scaling.
+  // torch::nn::utils::clip_grad_norm_); returns the norm before scaling. One member only.
   double ClipGradNorm(double max_norm);
+  // The same per member: each member's gradient is clipped to `max_norm` on its own; returns
+  // the members' norms before scaling.
+  std::vector<double> ClipMemberGradNorms(double max_norm);
+  // Multiplies member m's gradient by `scale[m]` (a learner group's weighting by rows).
+  void ScaleMemberGrads(const std::vector<double>& scale);
   // One Adam step (the formulas of torch::optim::Adam, with the group's current lr), and every
   // parameter's step count + 1.
   void Step();
+  // One Adam step of the members with `active[m]` set; the others keep their parameters,
+  // moments and step counts (a separate optimizer that did not step).
+  void StepMembers(const std::vector<char>& active);
   // After the parameters were loaded (Module::load replaces their storage) and the optimizer's
   // state was loaded: copies both into the flat buffers and re-points them.
   void Relink();
 
-  // The gradient buffer with one slot more at its end, for a learner group's weighted average:
-  // [gradients..., weight] all-reduced as one tensor (learner.cc).
+  // The gradient buffer with one slot per member more at its end, for a learner group's weighted
+  // average: [gradients..., weight per member] all-reduced as one tensor (learner.cc).
   torch::Tensor& grad_with_weight() { return grad_all_; }
   torch::Tensor& grad() { return grad_; }
-  // The flat parameters and both moments (a group's rank 0 broadcasts them), and the step count.
+  // The flat parameters and both moments (a group's rank 0 broadcasts them), and the step counts
+  // (one per member).
   std::vector<torch::Tensor*> state_buffers() { return {&param_, &exp_avg_, &exp_avg_sq_}; }
-  int64_t step() const;
-  void set_step(int64_t step);
+  int members() const { return members_; }
+  int64_t member_size() const { return member_size_; }
+  std::vector<int64_t> steps() const { return steps_; }
+  void set_steps(const std::vector<int64_t>& steps);
+
+  // Member m as a separate optimizer `opt` over a network of the member's shapes (its
+  // parameters in this optimizer's order, without the member dim): Export writes the member's
+  // parameters into `opt`'s and its moments and step count into `opt`'s state (what a
+  // checkpoint of separate networks saves); Import reads them back (a member whose `opt` has no
+  // moments starts them at zero, step 0).
+  void ExportMember(int m, torch::optim::Adam& opt) const;
+  void ImportMember(int m, torch::optim::Adam& opt);
 
   // A copy of the parameters, moments and step count, and its restoration (a learner group puts
   // an update back when a rank is lost in the middle of it).
   struct Saved {
     torch::Tensor param, exp_avg, exp_avg_sq;
-    int64_t step = 0;
+    std::vector<int64_t> steps;
   };
   Saved Save() const;
   void Restore(const Saved& s);
 
  private:
   void Link(bool copy_state);
+  void SyncStates();  // the optimizer's per-parameter step counts from steps_ (one member)
+  torch::Tensor MemberSlice(const torch::Tensor& flat, size_t k, int m) const;  // member m's part of params_[k]
 
   torch::optim::Adam& opt_;
+  int members_ = 1;
+  int64_t member_size_ = 0;       // parameters per member
+  std::vector<int64_t> steps_;    // per member
   std::vector<torch::Tensor> params_;
   std::vector<int64_t> offsets_;  // params_[k] is [offsets_[k], offsets_[k + 1])
+  torch::Tensor member_of_;       // members > 1: each flat element's member (int64)
   std::vector<torch::optim::AdamParamState*> states_;  // params_[k]'s state in opt_ (set by Link)
-  torch::Tensor param_, grad_all_, grad_, exp_avg_, exp_avg_sq_;  // grad_: grad_all_ but its last slot
+  torch::Tensor param_, grad_all_, grad_, exp_avg_, exp_avg_sq_;  // grad_: grad_all_ but its last slots
 };
 
 }  // namespace macmappo::learner

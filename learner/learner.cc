@@ -66,23 +66,25 @@ Learner::Learner(const common::TaskSpec& task, const LearnerConfig& config)
   policy_->Seed(config_.seed + 1);
   impl_ = std::make_unique<Impl>();
   impl_->shuffle_gen = at::make_generator<at::CPUGeneratorImpl>(config_.seed + 2);
+  // the critics are built one by one in the order of separate critics (value c, then its cost
+  // critic), so the ensemble starts from the same draws
   const int n_critics = config_.ppo.critic_per_agent ? task_.num_agents() : 1;
+  const int critic_in = task_.state_dim + task_.num_agents();
+  std::vector<common::Critic> values, costs;
   for (int c = 0; c < n_critics; ++c) {
-    impl_->critics.emplace_back(task_.state_dim + task_.num_agents(), config_.policy.mlp);
-    impl_->critic_opts.emplace_back(std::make_unique<torch::optim::Adam>(
-        impl_->critics.back()->parameters(),
-        torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps)));
-    impl_->critic_flat.push_back(std::make_unique<FlatAdam>(*impl_->critic_opts.back()));
+    values.emplace_back(critic_in, config_.policy.mlp);
     value_norms_.emplace_back(config_.ppo.valuenorm_beta);
     if (config_.ppo.constrained()) {
-      impl_->cost_critics.emplace_back(task_.state_dim + task_.num_agents(), config_.policy.mlp);
-      impl_->cost_critic_opts.emplace_back(std::make_unique<torch::optim::Adam>(
-          impl_->cost_critics.back()->parameters(),
-          torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps)));
-      impl_->cost_critic_flat.push_back(std::make_unique<FlatAdam>(*impl_->cost_critic_opts.back()));
+      costs.emplace_back(critic_in, config_.policy.mlp);
       cost_value_norms_.emplace_back(config_.ppo.valuenorm_beta);
     }
   }
+  values.insert(values.end(), costs.begin(), costs.end());
+  impl_->n_critics = n_critics;
+  impl_->critics = common::CriticEnsemble(values, critic_in, config_.policy.mlp);
+  impl_->critic_opt = std::make_unique<torch::optim::Adam>(
+      impl_->critics->parameters(), torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps));
+  impl_->critic_flat = std::make_unique<FlatAdam>(*impl_->critic_opt, impl_->critics->members());
   lagrange_ = config_.ppo.constrained() ? config_.ppo.lagrange_init : 0.0;
   lagrange_integral_ = lagrange_;
   for (int r = 0; r < policy_->num_roles(); ++r) {
@@ -149,7 +151,9 @@ void Learner::JoinGroup(LearnerGroup* group) {
     for (torch::Tensor* t : f->state_buffers()) group_->Broadcast(*t, 0);
   }
   std::vector<double> s;
-  for (FlatAdam* f : flat) s.push_back(static_cast<double>(f->step()));
+  for (FlatAdam* f : flat) {
+    for (int64_t step : f->steps()) s.push_back(static_cast<double>(step));
+  }
   for (const std::vector<ValueNorm>* norms : {&value_norms_, &cost_value_norms_}) {
     for (const ValueNorm& n : *norms) s.insert(s.end(), {n.running_mean, n.running_mean_sq, n.debiasing_term});
   }
@@ -161,7 +165,11 @@ void Learner::JoinGroup(LearnerGroup* group) {
   torch::Tensor t = torch::tensor(s, torch::kFloat64);
   group_->Broadcast(t, 0);
   const double* p = t.data_ptr<double>();
-  for (FlatAdam* f : flat) f->set_step(std::llround(*p++));
+  for (FlatAdam* f : flat) {
+    std::vector<int64_t> steps(static_cast<size_t>(f->members()));
+    for (int64_t& step : steps) step = std::llround(*p++);
+    f->set_steps(steps);
+  }
   for (std::vector<ValueNorm>* norms : {&value_norms_, &cost_value_norms_}) {
     for (ValueNorm& n : *norms) {
       n.running_mean = *p++;
@@ -210,36 +218,61 @@ bool Learner::ReadyToUpdate() const {
 
 common::WeightsBlob Learner::ExportWeights() { return policy_->Export(counters_.version); }
 
-common::Critic& Learner::critic(int c) { return impl_->critics.at(static_cast<size_t>(c)); }
+common::Critic Learner::critic(int c) {
+  if (c < 0 || c >= impl_->n_critics) throw std::out_of_range("critic " + std::to_string(c) + " of " + std::to_string(impl_->n_critics));
+  return impl_->critics->Member(c);
+}
 
 namespace {
 
-// Values of s_k and s_{k+1} for every row of `flat` from one set of critics (before the update):
-// normalized V(s_k) (the clipping anchor) and both de-normalized.
+// Values of s_k and s_{k+1} for every row of `flat` from one signal's critics (before the
+// update): normalized V(s_k) (the clipping anchor) and both de-normalized.
 struct CriticValues {
   std::vector<double> v_raw, nv_raw;
   std::vector<float> v_norm;
 };
 
-CriticValues EvaluateCritics(std::vector<common::Critic>& critics, const std::vector<ValueNorm>& norms,
-                             bool use_valuenorm, const std::vector<std::vector<int64_t>>& rows,
-                             const std::vector<torch::Tensor>& in, const std::vector<torch::Tensor>& next_in,
-                             size_t n) {
-  CriticValues out;
-  out.v_raw.resize(n);
-  out.nv_raw.resize(n);
-  out.v_norm.resize(n);
+// Every member of the ensemble on its critic's rows of s_k and s_{k+1} in one forward pass (rows
+// padded to the largest critic's); out[signal] for the value critics (0) and cost critics (1).
+std::vector<CriticValues> EvaluateCritics(common::CriticEnsemble& critics, int n_critics,
+                                          const std::vector<const std::vector<ValueNorm>*>& norms, bool use_valuenorm,
+                                          const std::vector<std::vector<int64_t>>& rows,
+                                          const std::vector<torch::Tensor>& in,
+                                          const std::vector<torch::Tensor>& next_in, size_t n) {
+  const int members = critics->members();
+  std::vector<CriticValues> out(static_cast<size_t>(members / n_critics));
+  for (CriticValues& cv : out) {
+    cv.v_raw.resize(n);
+    cv.nv_raw.resize(n);
+    cv.v_norm.resize(n);
+  }
+  int64_t most = 0, dim = 0;
+  for (int c = 0; c < n_critics; ++c) {
+    most = std::max<int64_t>(most, static_cast<int64_t>(rows[c].size()));
+    if (in[c].defined()) dim = in[c].size(1);
+  }
+  if (most == 0) return out;
   torch::NoGradGuard no_grad;
-  for (size_t c = 0; c < critics.size(); ++c) {
+  torch::Tensor x = torch::zeros({members, 2 * most, dim});
+  for (int m = 0; m < members; ++m) {
+    const int c = m % n_critics;
     if (rows[c].empty()) continue;
-    const torch::Tensor v = critics[c]->forward(in[c]).contiguous();
-    const torch::Tensor nv = critics[c]->forward(next_in[c]).contiguous();
+    const int64_t r = static_cast<int64_t>(rows[c].size());
+    x[m].narrow(0, 0, r).copy_(in[c]);
+    x[m].narrow(0, most, r).copy_(next_in[c]);
+  }
+  const torch::Tensor v = critics->forward(x).contiguous();
+  const float* pv = v.data_ptr<float>();
+  for (int m = 0; m < members; ++m) {
+    const int sig = m / n_critics, c = m % n_critics;
+    const ValueNorm& norm = (*norms[sig])[c];
+    CriticValues& cv = out[sig];
     for (size_t k = 0; k < rows[c].size(); ++k) {
       const int64_t i = rows[c][k];
-      const double a = v.data_ptr<float>()[k], b = nv.data_ptr<float>()[k];
-      out.v_norm[i] = static_cast<float>(a);
-      out.v_raw[i] = use_valuenorm ? norms[c].Denormalize(a) : a;
-      out.nv_raw[i] = use_valuenorm ? norms[c].Denormalize(b) : b;
+      const double a = pv[m * 2 * most + static_cast<int64_t>(k)], b = pv[m * 2 * most + most + static_cast<int64_t>(k)];
+      cv.v_norm[i] = static_cast<float>(a);
+      cv.v_raw[i] = use_valuenorm ? norm.Denormalize(a) : a;
+      cv.nv_raw[i] = use_valuenorm ? norm.Denormalize(b) : b;
     }
   }
   return out;
@@ -283,89 +316,39 @@ void CriticTargets(const std::vector<std::vector<int64_t>>& rows, const CriticVa
   }
 }
 
-// One network's step on one minibatch, and what it reports.
+// One network's step on one minibatch, and what it reports: an actor role, or the critic
+// ensemble (its members' figures apart).
 struct MinibatchTask {
-  enum Kind { kActor, kCritic, kCostCritic };
+  enum Kind { kActor, kCritics };
   MinibatchTask(Kind k, int i) : kind(k), index(i) {}
   Kind kind;
-  int index;  // role or critic
+  int index;  // role (actors)
   bool ran = false;  // false when this network's share of the minibatch is empty
   double rows = 0;   // this rank's rows of the minibatch (a group's bucket weighs by them)
   double loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0, grad_norm = 0;
+  // the critic ensemble, per member: rows, loss, gradient norm before clipping, whether it ran
+  std::vector<double> member_rows, member_loss, member_norm;
+  std::vector<char> member_ran;
   UpdateStats stats;  // its forward / backward / optimizer seconds
 };
 
-// A group's share in a critic's step: the minibatch's (rows, sum, sum of squares) of returns
-// summed over the ranks (the ValueNorm update). The gradients go through the step's bucket.
-struct GroupStep {
-  const double* moments = nullptr;
-};
-
-// One minibatch step of one critic towards (ValueNorm-normalized) returns; returns its loss (0
-// when this rank has no rows, `*ran` false). In a group (`gs`) it stops after the gradients: the
-// step's bucket averages them over the ranks and steps (GroupBucketStep).
-double CriticStep(common::Critic& critic, FlatAdam& opt, ValueNorm& norm, const PpoConfig& ppo,
-                  const torch::Tensor& in, const torch::Tensor& old_v, const torch::Tensor& returns,
-                  UpdateStats& st, double* grad_norm, const GroupStep* gs, bool* ran) {
-  const int64_t rows = in.defined() ? in.size(0) : 0;
-  *ran = rows > 0;
-  if (ppo.use_valuenorm) {
-    if (gs != nullptr) {
-      if (gs->moments[0] > 0) norm.UpdateMoments(gs->moments[1] / gs->moments[0], gs->moments[2] / gs->moments[0]);
-    } else {
-      const std::vector<double> rv(returns.data_ptr<double>(), returns.data_ptr<double>() + returns.numel());
-      norm.Update(rv);
-    }
-  }
-  double loss = 0.0;
-  Clock::time_point t0 = Clock::now();
-  if (rows > 0) {
-    const torch::Tensor targets = ppo.use_valuenorm ? ((returns - norm.mean()) / std::sqrt(norm.var())).to(torch::kFloat32)
-                                                    : returns.to(torch::kFloat32);
-    const torch::Tensor v = critic->forward(in);
-    torch::Tensor vl;
-    {
-      RECORD_USER_SCOPE(kLossScope);  // for `bench update`'s split by op kind
-      vl = ValueLoss(v, old_v, targets, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
-    }
-    st.forward_s += Since(t0);
-    t0 = Clock::now();
-    {
-      RECORD_USER_SCOPE(kOptimizerScope);
-      opt.ZeroGrad();
-    }
-    (vl * ppo.value_loss_coef).backward();
-    st.backward_s += Since(t0);
-    loss = vl.item<double>();
-  } else {
-    opt.ZeroGrad();
-  }
-  if (gs != nullptr) return loss;
-  t0 = Clock::now();
-  {
-    RECORD_USER_SCOPE(kOptimizerScope);
-    const double gn = opt.ClipGradNorm(ppo.max_grad_norm);
-    if (grad_norm != nullptr) *grad_norm = gn;
-    opt.Step();
-  }
-  st.optimizer_s += Since(t0);
-  return loss;
-}
-
 // A group step's bucket: the networks one update thread steps at one minibatch step. Their
-// gradients, each scaled by this rank's rows for it, and those rows (each buffer's last slot) go
-// through one all-reduce; the sum over ranks divided by the summed rows is each network's
-// gradient of the mean loss over every rank's minibatch rows. Then each network with rows on
-// any rank clips and steps. `grad_norms[i]` gets network i's norm before clipping.
-void GroupBucketStep(const std::vector<FlatAdam*>& opts, const std::vector<double>& rows, LearnerGroup& group,
-                     int channel, double max_grad_norm, std::vector<double>& grad_norms, UpdateStats& st) {
+// gradients, each member's scaled by this rank's rows for it, and those rows (each buffer's
+// last slots, one per member) go through one all-reduce; the sum over ranks divided by the
+// summed rows is each member's gradient of the mean loss over every rank's minibatch rows. Then
+// each member with rows on any rank clips and steps. `grad_norms[i][m]` gets network i's member
+// m's norm before clipping (0 for a member that did not step).
+void GroupBucketStep(const std::vector<FlatAdam*>& opts, const std::vector<std::vector<double>>& rows,
+                     LearnerGroup& group, int channel, double max_grad_norm,
+                     std::vector<std::vector<double>>& grad_norms, UpdateStats& st) {
   torch::NoGradGuard no_grad;
   Clock::time_point t0 = Clock::now();
   std::vector<torch::Tensor> parts;
   for (size_t i = 0; i < opts.size(); ++i) {
-    opts[i]->grad().mul_(rows[i]);
+    opts[i]->ScaleMemberGrads(rows[i]);
     torch::Tensor& all = opts[i]->grad_with_weight();
-    all.data_ptr<float>()[all.numel() - 1] = static_cast<float>(rows[i]);
+    const int64_t members = opts[i]->members();
+    for (int64_t m = 0; m < members; ++m) all.data_ptr<float>()[all.numel() - members + m] = static_cast<float>(rows[i][m]);
     parts.push_back(all);
   }
   torch::Tensor bucket = parts.size() == 1 ? parts.front() : torch::cat(parts);
@@ -377,14 +360,26 @@ void GroupBucketStep(const std::vector<FlatAdam*>& opts, const std::vector<doubl
     if (parts.size() > 1) p.copy_(bucket.narrow(0, at, p.numel()));
     at += p.numel();
   }
-  grad_norms.assign(opts.size(), 0.0);
+  grad_norms.assign(opts.size(), {});
   for (size_t i = 0; i < opts.size(); ++i) {
     const torch::Tensor& all = opts[i]->grad_with_weight();
-    const double total = all.data_ptr<float>()[all.numel() - 1];
-    if (total <= 0) continue;  // no rank had rows for this network at this step
-    opts[i]->grad().div_(total);
-    grad_norms[i] = opts[i]->ClipGradNorm(max_grad_norm);
-    opts[i]->Step();
+    const int64_t members = opts[i]->members();
+    std::vector<double> scale(static_cast<size_t>(members), 1.0);
+    std::vector<char> active(static_cast<size_t>(members), 0);
+    bool any = false;
+    for (int64_t m = 0; m < members; ++m) {
+      const double total = all.data_ptr<float>()[all.numel() - members + m];
+      if (total <= 0) continue;  // no rank had rows for this member at this step
+      scale[m] = 1.0 / total, active[m] = 1, any = true;
+    }
+    grad_norms[i].assign(static_cast<size_t>(members), 0.0);
+    if (!any) continue;
+    opts[i]->ScaleMemberGrads(scale);
+    const std::vector<double> norms = opts[i]->ClipMemberGradNorms(max_grad_norm);
+    for (int64_t m = 0; m < members; ++m) {
+      if (active[m]) grad_norms[i][m] = norms[m];
+    }
+    opts[i]->StepMembers(active);
   }
   st.optimizer_s += Since(t0);
 }
@@ -518,10 +513,10 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
     }
   };
   for (auto& o : impl_->actor_opts) set_lr(*o, ppo.lr * lr_scale);
-  for (auto& o : impl_->critic_opts) set_lr(*o, ppo.critic_lr * lr_scale);
-  for (auto& o : impl_->cost_critic_opts) set_lr(*o, ppo.critic_lr * lr_scale);
+  set_lr(*impl_->critic_opt, ppo.critic_lr * lr_scale);
   const int n_agents = task_.num_agents();
-  const int n_critics = static_cast<int>(impl_->critics.size());
+  const int n_critics = impl_->n_critics;
+  const int members = impl_->critics->members();
 
   // trajectories: per episode and agent, in seq order; the measured episode cost
   std::vector<std::vector<const common::MacroTransition*>> trajs;
@@ -579,15 +574,16 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   }
 
   // values before the update, then per-agent gamma^tau GAE of reward (and cost)
-  const CriticValues values = EvaluateCritics(impl_->critics, value_norms_, ppo.use_valuenorm, critic_rows, critic_in,
-                                              critic_next_in, flat.size());
+  const std::vector<CriticValues> all_values =
+      EvaluateCritics(impl_->critics, n_critics, {&value_norms_, &cost_value_norms_}, ppo.use_valuenorm, critic_rows,
+                      critic_in, critic_next_in, flat.size());
+  const CriticValues& values = all_values[0];
   std::vector<double> adv(flat.size()), ret(flat.size());
   TrajectoryGae(trajs, values, ppo, [](const common::MacroTransition& t) { return t.reward; }, adv, ret);
-  CriticValues cost_values;
+  const CriticValues empty_values;
+  const CriticValues& cost_values = constrained ? all_values[1] : empty_values;
   std::vector<double> cost_adv, cost_ret;
   if (constrained) {
-    cost_values = EvaluateCritics(impl_->cost_critics, cost_value_norms_, ppo.use_valuenorm, critic_rows, critic_in,
-                                  critic_next_in, flat.size());
     cost_adv.resize(flat.size());
     cost_ret.resize(flat.size());
     TrajectoryGae(trajs, cost_values, ppo, [](const common::MacroTransition& t) { return t.cost; }, cost_adv, cost_ret);
@@ -764,50 +760,132 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   // runs); without, they run through all epochs with no barrier.
   // In a group every rank runs every network's chain (a rank with no rows for one still joins
   // its all-reduces); the networks of one update thread share that thread's channel (its bucket).
-  std::vector<MinibatchTask> chains;  // actors first
+  std::vector<MinibatchTask> chains;  // actors first, then the critic ensemble
   for (int r = 0; r < n_roles; ++r) {
     if (a_in[r].defined() || group_ != nullptr) chains.emplace_back(MinibatchTask::kActor, r);
   }
-  for (int c = 0; c < n_critics; ++c) {
-    if (!c_old[c].defined() && group_ == nullptr) continue;
-    chains.emplace_back(MinibatchTask::kCritic, c);
-    if (constrained) chains.emplace_back(MinibatchTask::kCostCritic, c);
-  }
+  const auto critic_rows_of = [&](int c) -> int64_t { return c_old[c].defined() ? c_old[c].size(0) : 0; };
+  int64_t all_critic_rows = 0;
+  for (int m = 0; m < members; ++m) all_critic_rows += critic_rows_of(m % n_critics);
+  if (all_critic_rows > 0 || group_ != nullptr) chains.emplace_back(MinibatchTask::kCritics, 0);
   const auto rows_of = [&](const MinibatchTask& t) -> int64_t {
-    const torch::Tensor& x = t.kind == MinibatchTask::kActor ? a_in[t.index] : c_old[t.index];
-    return x.defined() ? x.size(0) : 0;
+    if (t.kind == MinibatchTask::kCritics) return all_critic_rows;
+    return a_in[t.index].defined() ? a_in[t.index].size(0) : 0;
   };
+  // the ensemble's minibatch inputs are gathered from every critic's rows at once (and a zero
+  // row, the padding of a member with fewer rows than the largest)
+  torch::Tensor critic_all;
+  std::vector<int64_t> critic_base(n_critics, 0);
+  int64_t zero_row = 0;
+  {
+    std::vector<torch::Tensor> parts;
+    for (int c = 0; c < n_critics; ++c) {
+      critic_base[c] = zero_row;
+      if (critic_in[c].defined()) parts.push_back(critic_in[c]), zero_row += critic_in[c].size(0);
+    }
+    parts.push_back(torch::zeros({1, task_.state_dim + n_agents}));
+    critic_all = torch::cat(parts);
+  }
   // results[(epoch * n_mb + mb) * chains + k]
   std::vector<MinibatchTask> results;
   results.reserve(static_cast<size_t>(ppo.ppo_epochs) * n_mb * chains.size());
   for (int e = 0; e < ppo.ppo_epochs; ++e) {
     for (int mb = 0; mb < n_mb; ++mb) results.insert(results.end(), chains.begin(), chains.end());
   }
+  // One minibatch step of every critic and cost critic at once: member m (critic c = m %
+  // n_critics) on rows [lo, hi) of its critic's permutation, padded to the most rows any member
+  // has; its loss is the mean over its own rows (as a separate critic's), their sum is
+  // backpropagated (members share no parameter), then each member clips and steps on its own.
+  const auto critics_step = [&](MinibatchTask& task, int epoch, int mb) {
+    UpdateStats& ts = task.stats;
+    std::vector<int64_t> lo(members), cnt(members);
+    int64_t most = 0;
+    for (int m = 0; m < members; ++m) {
+      const auto [l, h] = mb_range(critic_rows_of(m % n_critics), mb);
+      lo[m] = l, cnt[m] = h - l, most = std::max(most, h - l);
+    }
+    task.member_rows.assign(members, 0.0);
+    task.member_loss.assign(members, 0.0);
+    task.member_norm.assign(members, 0.0);
+    task.member_ran.assign(members, 0);
+    // each member's ValueNorm folds its minibatch's returns in first (a group: every rank's)
+    for (int m = 0; m < members && ppo.use_valuenorm; ++m) {
+      const int sig = m / n_critics, c = m % n_critics;
+      ValueNorm& norm = (sig == 0 ? value_norms_ : cost_value_norms_)[c];
+      if (group_ != nullptr) {
+        const double* mo = &agreed[mb_stat(sig, epoch, mb, c)];
+        if (mo[0] > 0) norm.UpdateMoments(mo[1] / mo[0], mo[2] / mo[0]);
+      } else if (cnt[m] > 0) {
+        const int64_t* perm = c_perm[epoch][c].data_ptr<int64_t>();
+        const double* rv = (sig == 0 ? c_ret : cc_ret)[c].data_ptr<double>();
+        std::vector<double> mb_ret;
+        for (int64_t k = 0; k < cnt[m]; ++k) mb_ret.push_back(rv[perm[lo[m] + k]]);
+        norm.Update(mb_ret);
+      }
+    }
+    FlatAdam& opt = *impl_->critic_flat;
+    if (most == 0) {  // a group's rank without rows for this step: it takes the group's step
+      opt.ZeroGrad();
+      return;
+    }
+    task.ran = true;
+    Clock::time_point t0 = Clock::now();
+    const int64_t n = members * most;
+    torch::Tensor idx = torch::empty({n}, torch::kLong), old_v = torch::zeros({members, most}),
+                  target = torch::zeros({members, most});
+    int64_t* pi = idx.data_ptr<int64_t>();
+    float *po = old_v.data_ptr<float>(), *pt = target.data_ptr<float>();
+    for (int m = 0; m < members; ++m) {
+      const int sig = m / n_critics, c = m % n_critics;
+      task.member_rows[m] = static_cast<double>(cnt[m]);
+      task.member_ran[m] = cnt[m] > 0;
+      std::fill(pi + m * most, pi + (m + 1) * most, zero_row);
+      if (cnt[m] == 0) continue;
+      const ValueNorm& norm = (sig == 0 ? value_norms_ : cost_value_norms_)[c];
+      const double mean = ppo.use_valuenorm ? norm.mean() : 0.0, sd = ppo.use_valuenorm ? std::sqrt(norm.var()) : 1.0;
+      const int64_t* perm = c_perm[epoch][c].data_ptr<int64_t>();
+      const float* ov = (sig == 0 ? c_old : cc_old)[c].data_ptr<float>();
+      const double* rv = (sig == 0 ? c_ret : cc_ret)[c].data_ptr<double>();
+      for (int64_t k = 0; k < cnt[m]; ++k) {
+        const int64_t j = m * most + k, row = perm[lo[m] + k];
+        pi[j] = critic_base[c] + row;
+        po[j] = ov[row];
+        pt[j] = static_cast<float>((rv[row] - mean) / sd);
+      }
+    }
+    const torch::Tensor v = impl_->critics->forward(critic_all.index_select(0, idx).view({members, most, -1}));
+    torch::Tensor per_member;
+    {
+      RECORD_USER_SCOPE(kLossScope);  // for `bench update`'s split by op kind
+      per_member = EnsembleValueLoss(v, old_v, target, cnt, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
+    }
+    ts.forward_s += Since(t0);
+    t0 = Clock::now();
+    {
+      RECORD_USER_SCOPE(kOptimizerScope);
+      opt.ZeroGrad();
+    }
+    (per_member.sum() * ppo.value_loss_coef).backward();
+    ts.backward_s += Since(t0);
+    const torch::Tensor pl = per_member.detach().to(torch::kFloat64).contiguous();
+    for (int m = 0; m < members; ++m) task.member_loss[m] = pl.data_ptr<double>()[m];
+    if (group_ != nullptr) return;  // a group steps in the step's bucket
+    t0 = Clock::now();
+    RECORD_USER_SCOPE(kOptimizerScope);
+    const std::vector<double> norms = opt.ClipMemberGradNorms(ppo.max_grad_norm);
+    for (int m = 0; m < members; ++m) task.member_norm[m] = task.member_ran[m] ? norms[m] : 0.0;
+    opt.StepMembers(task.member_ran);
+    ts.optimizer_s += Since(t0);
+  };
   const auto run_step = [&](MinibatchTask& task, int epoch, int mb) {
-    const bool actor = task.kind == MinibatchTask::kActor;
+    if (task.kind == MinibatchTask::kCritics) {
+      critics_step(task, epoch, mb);
+      return;
+    }
     const int64_t n = rows_of(task);
     const int64_t lo = n * mb / n_mb, hi = n * (mb + 1) / n_mb;
     if (hi <= lo && group_ == nullptr) return;
     UpdateStats& ts = task.stats;
-    if (!actor) {
-      const int c = task.index;
-      const bool cost = task.kind == MinibatchTask::kCostCritic;
-      GroupStep gs;
-      if (group_ != nullptr) gs = GroupStep{&agreed[mb_stat(cost ? 1 : 0, epoch, mb, c)]};
-      torch::Tensor in, old_v, rets;
-      if (hi > lo) {
-        const torch::Tensor idx = c_perm[epoch][c].slice(0, lo, hi);
-        in = critic_in[c].index_select(0, idx);
-        old_v = (cost ? cc_old : c_old)[c].index_select(0, idx);
-        rets = (cost ? cc_ret : c_ret)[c].index_select(0, idx);
-      }
-      task.loss = CriticStep(cost ? impl_->cost_critics[c] : impl_->critics[c],
-                             cost ? *impl_->cost_critic_flat[c] : *impl_->critic_flat[c],
-                             cost ? cost_value_norms_[c] : value_norms_[c], ppo, in, old_v, rets, ts, &task.grad_norm,
-                             group_ != nullptr ? &gs : nullptr, &task.ran);
-      task.rows = static_cast<double>(std::max<int64_t>(0, hi - lo));
-      return;
-    }
     const int r = task.index;
     FlatAdam& opt = *impl_->actor_flat[r];
     task.rows = static_cast<double>(std::max<int64_t>(0, hi - lo));
@@ -868,20 +946,26 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       RunChainsInFixedOrder(chains.size(), steps, config_.update_threads, [&](const std::vector<size_t>& ks, int64_t step) {
         const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
         std::vector<FlatAdam*> opts;
-        std::vector<double> rows, norms;
+        std::vector<std::vector<double>> rows, norms;
         std::vector<MinibatchTask*> tasks;
         for (size_t k : ks) {
           MinibatchTask& task = results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k];
           run_step(task, epoch, mb);
           tasks.push_back(&task);
-          rows.push_back(task.rows);
-          opts.push_back(task.kind == MinibatchTask::kActor    ? impl_->actor_flat[task.index].get()
-                         : task.kind == MinibatchTask::kCritic ? impl_->critic_flat[task.index].get()
-                                                               : impl_->cost_critic_flat[task.index].get());
+          const bool actor = task.kind == MinibatchTask::kActor;
+          rows.push_back(actor ? std::vector<double>{task.rows} : task.member_rows);
+          if (!actor && rows.back().empty()) rows.back().assign(static_cast<size_t>(members), 0.0);
+          opts.push_back(actor ? impl_->actor_flat[task.index].get() : impl_->critic_flat.get());
         }
         GroupBucketStep(opts, rows, *group_, 1 + static_cast<int>(ks.front()), ppo.max_grad_norm, norms,
                         tasks.front()->stats);
-        for (size_t i = 0; i < tasks.size(); ++i) tasks[i]->grad_norm = norms[i];
+        for (size_t i = 0; i < tasks.size(); ++i) {
+          if (tasks[i]->kind == MinibatchTask::kActor) {
+            tasks[i]->grad_norm = norms[i][0];
+          } else {
+            tasks[i]->member_norm = norms[i];
+          }
+        }
       });
     } else {
       RunChains(std::vector<int64_t>(chains.size(), steps), step_rows, config_.update_threads, chain_step);
@@ -907,14 +991,23 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
               sum_cf += task.clip_fraction;
               ++n_terms;
               break;
-            case MinibatchTask::kCritic:
-              st.critic_grad_norm = task.grad_norm;
-              sum_vl += task.loss;
-              ++n_vterms;
+            case MinibatchTask::kCritics: {
+              double norm_sum = 0;
+              int ran = 0;
+              for (int m = 0; m < members; ++m) {
+                if (!task.member_ran[m]) continue;
+                if (m < n_critics) {
+                  sum_vl += task.member_loss[m];
+                  ++n_vterms;
+                  norm_sum += task.member_norm[m];
+                  ++ran;
+                } else {
+                  sum_cvl += task.member_loss[m];
+                }
+              }
+              if (ran > 0) st.critic_grad_norm = norm_sum / ran;
               break;
-            case MinibatchTask::kCostCritic:
-              sum_cvl += task.loss;
-              break;
+            }
           }
         }
       }

@@ -14,22 +14,24 @@
 namespace macmappo::learner {
 
 struct Learner::Impl {
-  std::vector<common::Critic> critics;                            // one per critic
-  std::vector<std::unique_ptr<torch::optim::Adam>> critic_opts;   // one per critic
+  // every critic as one ensemble (issue 24): the value critics are members [0, n_critics), the
+  // cost critics (cost_limit set) members [n_critics, 2 n_critics); one optimizer over them all,
+  // each member clipping and stepping as a separate optimizer would (FlatAdam's members)
+  common::CriticEnsemble critics{nullptr};
+  int n_critics = 0;
+  std::unique_ptr<torch::optim::Adam> critic_opt;
+  std::unique_ptr<FlatAdam> critic_flat;
   std::vector<std::unique_ptr<torch::optim::Adam>> actor_opts;    // one per role
-  std::vector<common::Critic> cost_critics;                       // cost_limit set: one per critic
-  std::vector<std::unique_ptr<torch::optim::Adam>> cost_critic_opts;
   // each optimizer's parameters, gradients and moments in flat buffers (flat_adam.h); the
   // update steps through these, checkpoints save and load the optimizers above
-  std::vector<std::unique_ptr<FlatAdam>> actor_flat, critic_flat, cost_critic_flat;
+  std::vector<std::unique_ptr<FlatAdam>> actor_flat;
   at::Generator shuffle_gen;                                      // minibatch permutations
 
-  // every network's optimizer: actors (role order), critics, cost critics
+  // every network's optimizer: actors (role order), then the critic ensemble
   std::vector<FlatAdam*> all_flat() const {
     std::vector<FlatAdam*> out;
-    for (const auto* list : {&actor_flat, &critic_flat, &cost_critic_flat}) {
-      for (const auto& f : *list) out.push_back(f.get());
-    }
+    for (const auto& f : actor_flat) out.push_back(f.get());
+    out.push_back(critic_flat.get());
     return out;
   }
 };

@@ -4,6 +4,8 @@
 
 #include <torch/torch.h>
 
+#include <vector>
+
 namespace macmappo::learner {
 
 // Clipped surrogate policy loss and its diagnostics. Inputs are [B].
@@ -19,10 +21,23 @@ PolicyLossTerms PolicyLoss(const torch::Tensor& new_log_prob, const torch::Tenso
 // Huber loss elementwise: 0.5 e^2 for |e| <= delta, delta (|e| - 0.5 delta) beyond.
 torch::Tensor Huber(const torch::Tensor& error, double delta);
 
+// The value loss of every element (any shape; ValueLoss is its mean).
+torch::Tensor ValueLossElements(const torch::Tensor& values, const torch::Tensor& old_values,
+                                const torch::Tensor& targets, double clip, bool clip_value,
+                                bool use_huber, double huber_delta);
+
 // Value loss over [B]: with clipping, max(L(target - v), L(target - (old + clip(v - old, -eps,
 // eps)))), L = Huber(delta) or 0.5 e^2; the mean over the batch.
 torch::Tensor ValueLoss(const torch::Tensor& values, const torch::Tensor& old_values,
                         const torch::Tensor& targets, double clip, bool clip_value,
                         bool use_huber, double huber_delta);
+
+// The value loss of M critics at once (a critic ensemble's minibatch): values, old_values and
+// targets are [M, B], member m's first rows[m] entries are its rows and the rest padding. Returns
+// [M]: each member's mean loss over its own rows (0 for a member without rows), what ValueLoss
+// gives a separate critic on those rows.
+torch::Tensor EnsembleValueLoss(const torch::Tensor& values, const torch::Tensor& old_values,
+                                const torch::Tensor& targets, const std::vector<int64_t>& rows, double clip,
+                                bool clip_value, bool use_huber, double huber_delta);
 
 }  // namespace macmappo::learner

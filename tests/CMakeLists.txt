@@ -36,6 +36,8 @@ macmappo_add_test(learner_test
     common/policy/eigen_actor_vs_torch_test.cc
     learner/event_writer_test.cc
     learner/group_test.cc
+    learner/act_norm_test.cc
+    learner/critic_ensemble_test.cc
     learner/learner_test.cc
     learner/learner_wiring_test.cc
     learner/learning_test.cc

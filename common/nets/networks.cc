@@ -1,9 +1,14 @@
 #include "common/nets/networks.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <stdexcept>
+
+#include "common/nets/act_norm.h"
 
 namespace macmappo::common {
 namespace {
@@ -41,11 +46,12 @@ MlpTrunkImpl::MlpTrunkImpl(int in_dim, const MlpConfig& config)
 }
 
 torch::Tensor MlpTrunkImpl::forward(torch::Tensor x) {
-  if (use_feature_norm) x = feature_norm->forward(x);
+  // each activation and the LayerNorm after it in one fused op (act_norm.h)
+  if (use_feature_norm) x = ActLayerNorm(x, feature_norm->weight, feature_norm->bias, NormAct::kNone);
   for (size_t i = 0; i < linears->size(); ++i) {
     x = linears[i]->as<torch::nn::Linear>()->forward(x);
-    x = relu ? torch::relu(x) : torch::tanh(x);
-    x = norms[i]->as<torch::nn::LayerNorm>()->forward(x);
+    const auto& norm = norms[i]->as<torch::nn::LayerNorm>();
+    x = ActLayerNorm(x, norm->weight, norm->bias, relu ? NormAct::kRelu : NormAct::kTanh);
   }
   return x;
 }
@@ -137,6 +143,81 @@ CriticImpl::CriticImpl(int in_dim, const MlpConfig& config) {
 
 torch::Tensor CriticImpl::forward(torch::Tensor x) {
   return value->forward(trunk->forward(x)).squeeze(-1);
+}
+
+CriticEnsembleImpl::CriticEnsembleImpl(const std::vector<Critic>& members, int in_dim, const MlpConfig& config)
+    : members_(static_cast<int>(members.size())), in_dim_(in_dim), config_(config) {
+  if (members.empty()) throw std::invalid_argument("a critic ensemble needs at least one member");
+  torch::NoGradGuard no_grad;
+  const auto named = members.front()->named_parameters();
+  // Critic's order: trunk.feature_norm.{weight,bias}, trunk.linears.i.{weight,bias},
+  // trunk.norms.i.{weight,bias}, value.{weight,bias} (forward() indexes stacked_ by it)
+  std::vector<std::string> expect;
+  if (config.feature_norm) expect = {"trunk.feature_norm.weight", "trunk.feature_norm.bias"};
+  for (const char* list : {"linears", "norms"}) {
+    for (int i = 0; i < config.layers; ++i) {
+      for (const char* w : {"weight", "bias"}) expect.push_back("trunk." + std::string(list) + "." + std::to_string(i) + "." + w);
+    }
+  }
+  expect.insert(expect.end(), {"value.weight", "value.bias"});
+  if (named.size() != expect.size()) throw std::logic_error("critic ensemble: Critic's parameters changed");
+  for (size_t k = 0; k < named.size(); ++k) {
+    if (named[k].key() != expect[k]) throw std::logic_error("critic ensemble: Critic's parameter " + named[k].key() + " is not " + expect[k]);
+    std::vector<torch::Tensor> parts;
+    for (const Critic& c : members) parts.push_back(c->named_parameters()[expect[k]].detach());
+    std::string name = expect[k];
+    std::replace(name.begin(), name.end(), '.', '_');
+    stacked_.push_back(register_parameter(name, torch::stack(parts).contiguous()));
+  }
+}
+
+torch::Tensor CriticEnsembleImpl::forward(const torch::Tensor& x_in) {
+  const NormAct act = config_.activation == "relu" ? NormAct::kRelu : NormAct::kTanh;
+  const size_t lin = config_.feature_norm ? 2 : 0, norms = lin + 2 * static_cast<size_t>(config_.layers);
+  torch::Tensor x = x_in;
+  // each member's rows are one group of the fused activation + LayerNorm (its own affine)
+  if (config_.feature_norm) x = ActLayerNorm(x, stacked_[0], stacked_[1], NormAct::kNone);
+  for (int i = 0; i < config_.layers; ++i) {
+    x = torch::baddbmm(stacked_[lin + 2 * i + 1].unsqueeze(1), x, stacked_[lin + 2 * i].transpose(1, 2));
+    x = ActLayerNorm(x, stacked_[norms + 2 * i], stacked_[norms + 2 * i + 1], act);
+  }
+  const size_t v = norms + 2 * static_cast<size_t>(config_.layers);
+  return torch::baddbmm(stacked_[v + 1].unsqueeze(1), x, stacked_[v].transpose(1, 2)).squeeze(-1);
+}
+
+std::vector<float> CriticEnsembleImpl::MemberParameters(int m) {
+  torch::NoGradGuard no_grad;
+  std::vector<float> flat;
+  for (const torch::Tensor& p : stacked_) {
+    const torch::Tensor c = p[m].contiguous().view(-1);
+    flat.insert(flat.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  }
+  return flat;
+}
+
+Critic CriticEnsembleImpl::Member(int m) {
+  // a new Critic draws its initialization: the global generator is put back after it, so taking
+  // a member out (a checkpoint, a test) changes no later draw
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  torch::Tensor state;
+  {
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    state = gen.get_state();
+  }
+  Critic c(in_dim_, config_);
+  {
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    gen.set_state(state);
+  }
+  LoadFlatParameters(*c, MemberParameters(m));
+  return c;
+}
+
+void CriticEnsembleImpl::SetMember(int m, Critic& c) {
+  torch::NoGradGuard no_grad;
+  const std::vector<torch::Tensor> ps = c->parameters();
+  if (ps.size() != stacked_.size()) throw std::invalid_argument("critic ensemble: a member of another shape");
+  for (size_t k = 0; k < ps.size(); ++k) stacked_[k][m].copy_(ps[k]);
 }
 
 void SetComputeThreads(int n) {

@@ -69,6 +69,31 @@ struct CriticImpl : torch::nn::Module {
 };
 TORCH_MODULE(Critic);
 
+// Critics of one shape as one module (issue 24): each of Critic's parameters stacked over a
+// leading member dim, in Critic's order and shapes ([M, out, in] weights, [M, out] biases and
+// LayerNorm affines), evaluated with baddbmm and one LayerNorm over the stacked activations.
+// Member m computes what Critic m computes; members share nothing but the ops.
+struct CriticEnsembleImpl : torch::nn::Module {
+  // Stacks copies of `members`' parameters (at least one, all built with `in_dim` and `config`).
+  CriticEnsembleImpl(const std::vector<Critic>& members, int in_dim, const MlpConfig& config);
+  // x [M, B, in] -> values [M, B].
+  torch::Tensor forward(const torch::Tensor& x);
+
+  int members() const { return members_; }
+  // Member m's parameters in Critic's order, flattened (FlattenParameters of a Critic).
+  std::vector<float> MemberParameters(int m);
+  // Member m as a Critic of its own (a copy).
+  Critic Member(int m);
+  // Loads `c`'s parameters into member m.
+  void SetMember(int m, Critic& c);
+
+ private:
+  int members_ = 0, in_dim_ = 0;
+  MlpConfig config_;
+  std::vector<torch::Tensor> stacked_;  // Critic's parameters, in its order, each [M, ...]
+};
+TORCH_MODULE(CriticEnsemble);
+
 // Gaussian log-density of `x` under N(mean, exp(log_std)^2), summed over the last dim.
 torch::Tensor GaussianLogProb(const torch::Tensor& x, const torch::Tensor& mean,
                               const torch::Tensor& log_std);

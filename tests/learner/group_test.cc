@@ -137,8 +137,10 @@ TEST(LearnerGroupTest, TwoRanksOnHalvesOfABatchEndWhereOneLearnerOnAllOfItEnds) 
     EXPECT_EQ(stats[r].batch_env_steps, s_single.batch_env_steps);
     EXPECT_NEAR(stats[r].episode_cost, s_single.episode_cost, 1e-12);
     EXPECT_NEAR(lambdas[r], single.lagrange_multiplier(), 1e-12);
-    EXPECT_NEAR(vn_mean[r], single.value_norm(0).mean(), 1e-9);
-    EXPECT_NEAR(vn_var[r], single.value_norm(0).var(), 1e-9);
+    // the returns come from float values of batched GEMMs of other shapes (half the batch, padded
+    // per critic ensemble member): they agree to float rounding
+    EXPECT_NEAR(vn_mean[r], single.value_norm(0).mean(), 1e-6 * std::abs(single.value_norm(0).mean()));
+    EXPECT_NEAR(vn_var[r], single.value_norm(0).var(), 1e-6 * single.value_norm(0).var());
   }
 }
 

@@ -12,6 +12,9 @@ namespace macmappo::learner {
 namespace {
 
 constexpr double kTol = 1e-9;     // doubles of order 1 after a few roundings
+// what depends on a critic's output: the learner evaluates every critic at once (the batched
+// ensemble), Value() below a copy of one as a separate module; float rounding differs (~1e-7)
+constexpr double kValueTol = 1e-6;
 constexpr double kGamma = 0.9, kLambda = 0.5;
 
 // Two agents of one role: 2-float observations, a 4-float state (agent 0's block then agent 1's),
@@ -158,10 +161,10 @@ TEST(LearnerWiringTest, TruncatedEpisodeAdvantagesReturnsAndTargetsMatchTheHandC
     const common::MacroTransition& t = ep[j];
     const UpdateRecord::Row& r = rec.rows[0][j];
     SCOPED_TRACE("agent " + std::to_string(t.agent) + " seq " + std::to_string(t.seq));
-    EXPECT_NEAR(r.value, v_start[j], kTol);
-    EXPECT_NEAR(r.next_value, v_end[j], kTol);
-    EXPECT_NEAR(r.advantage, h.adv[t.agent][t.seq], kTol);
-    EXPECT_NEAR(r.ret, h.ret[t.agent][t.seq], kTol);
+    EXPECT_NEAR(r.value, v_start[j], kValueTol);
+    EXPECT_NEAR(r.next_value, v_end[j], kValueTol);
+    EXPECT_NEAR(r.advantage, h.adv[t.agent][t.seq], kValueTol);
+    EXPECT_NEAR(r.ret, h.ret[t.agent][t.seq], kValueTol);
   }
 }
 
@@ -175,7 +178,7 @@ TEST(LearnerWiringTest, TerminatedEpisodesDoNotBootstrapAndTruncatedOnesDoOnlyWh
     l.Update(&rec);
     for (size_t j = 0; j < 4; ++j) {
       const common::MacroTransition& t = Episode(true)[j];
-      EXPECT_NEAR(rec.rows[0][j].advantage, h.adv[t.agent][t.seq], kTol) << j;
+      EXPECT_NEAR(rec.rows[0][j].advantage, h.adv[t.agent][t.seq], kValueTol) << j;
     }
   }
   {
@@ -189,7 +192,7 @@ TEST(LearnerWiringTest, TerminatedEpisodesDoNotBootstrapAndTruncatedOnesDoOnlyWh
     l.Update(&rec);
     for (size_t j = 0; j < 4; ++j) {
       const common::MacroTransition& t = Episode(false)[j];
-      EXPECT_NEAR(rec.rows[0][j].advantage, h.adv[t.agent][t.seq], kTol) << j;
+      EXPECT_NEAR(rec.rows[0][j].advantage, h.adv[t.agent][t.seq], kValueTol) << j;
     }
   }
 }
@@ -223,7 +226,7 @@ TEST(LearnerWiringTest, ThePolicyAdvantageIsTheRolesStandardizedAdvantage) {
   std::vector<double> a;
   for (const common::MacroTransition& t : ep) a.push_back(h.adv[t.agent][t.seq]);
   const std::vector<double> expected = Standardized(a);
-  for (size_t j = 0; j < 4; ++j) EXPECT_NEAR(rec.rows[0][j].policy_advantage, expected[j], kTol) << j;
+  for (size_t j = 0; j < 4; ++j) EXPECT_NEAR(rec.rows[0][j].policy_advantage, expected[j], kValueTol) << j;
 }
 
 // PPO-Lagrangian: A and A_c are each standardized, then combined as (A - lambda A_c) / (1 + lambda)
