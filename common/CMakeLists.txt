@@ -45,3 +45,5 @@ macmappo_add_library(common_nets
   nets/policy_bank.cc
 )
 target_link_libraries(macmappo_common_nets PUBLIC macmappo::common_policy ${TORCH_LIBRARIES})
+# the fused activation + LayerNorm's row loops: `omp simd` vectorizes their sums (no OpenMP runtime)
+set_source_files_properties(nets/act_norm.cc PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")

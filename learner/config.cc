@@ -61,6 +61,9 @@ void LearnerConfig::Validate() const {
   if (update_threads < 1 || update_threads > 64) {
     throw std::invalid_argument("update_threads=" + std::to_string(update_threads) + " (allowed: 1..64)");
   }
+  if (critic_shards < 1 || critic_shards > 64) {
+    throw std::invalid_argument("critic_shards=" + std::to_string(critic_shards) + " (allowed: 1..64)");
+  }
   if (schedule_env_steps < 0) throw std::invalid_argument("schedule_env_steps must be >= 0");
 }
 
@@ -71,7 +74,7 @@ const std::vector<std::string>& LearnerKeys() {
       "gae_lambda", "use_valuenorm", "valuenorm_beta", "advantage_norm",
       "bootstrap_on_truncation", "critic_per_agent", "cost_limit", "lagrange_lr", "lagrange_init", "lagrange_kp", "lagrange_kd", "hidden", "layers", "activation",
       "feature_norm", "actor_agent_id", "log_std_init", "batch_size", "batch_size_end", "batch_unit", "max_policy_lag", "seed",
-      "keep_checkpoints", "checkpoint_every", "torch_threads", "update_threads"};
+      "keep_checkpoints", "checkpoint_every", "torch_threads", "update_threads", "critic_shards"};
   return kKeys;
 }
 
@@ -131,6 +134,7 @@ void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& c) {
     else if (k == "checkpoint_every") c.checkpoint_every = static_cast<int>(ParseInt(k, v, 1, 100000000));
     else if (k == "torch_threads") c.torch_threads = static_cast<int>(ParseInt(k, v, 1, 1024));
     else if (k == "update_threads") c.update_threads = static_cast<int>(ParseInt(k, v, 1, 64));
+    else if (k == "critic_shards") c.critic_shards = static_cast<int>(ParseInt(k, v, 1, 64));
     else used = false;
     it = used ? kv.erase(it) : std::next(it);
   }
@@ -168,6 +172,7 @@ common::KeyValues LearnerConfigToKeyValues(const LearnerConfig& c) {
       {"checkpoint_every", std::to_string(c.checkpoint_every)},
       {"torch_threads", std::to_string(c.torch_threads)},
       {"update_threads", std::to_string(c.update_threads)},
+      {"critic_shards", std::to_string(c.critic_shards)},
   };
 }
 

@@ -76,6 +76,10 @@ struct LearnerConfig {
   // threads that train a minibatch's networks (actors, critics, cost critics) side by side;
   // independent networks and losses, so the result does not depend on it, bit for bit
   int update_threads = 2;           // 1..64
+  // the critic ensemble trains in this many shards of members (at most one per member), each
+  // its own chain of minibatch steps beside the actors' (update_threads run the chains); the
+  // result depends on it in the last float bits (each shard's GEMMs), not on update_threads
+  int critic_shards = 1;            // 1..64
   // the env-steps budget the linear schedules run over and the last batch (in env steps) fits
   // (not a key: RunLearnerServer sets it from its env_steps budget; 0: none)
   int64_t schedule_env_steps = 0;
@@ -88,7 +92,8 @@ struct LearnerConfig {
 // gae_lambda, use_valuenorm, valuenorm_beta, advantage_norm, bootstrap_on_truncation,
 // critic_per_agent, cost_limit, lagrange_lr, lagrange_init, lagrange_kp, lagrange_kd, hidden, layers, activation,
 // feature_norm, actor_agent_id, log_std_init, batch_size, batch_size_end,
-// batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads, update_threads) and removes
+// batch_unit, max_policy_lag, seed, keep_checkpoints, checkpoint_every, torch_threads, update_threads,
+// critic_shards) and removes
 // them from `kv`; validates. Throws std::invalid_argument naming the key.
 void ApplyLearnerOverrides(common::KeyValues& kv, LearnerConfig& config);
 

@@ -15,6 +15,26 @@ torch::optim::AdamOptions& Options(torch::optim::Adam& opt) {
   return static_cast<torch::optim::AdamOptions&>(opt.param_groups().front().options());
 }
 
+// The Adam update of one flat slice at step count `step` (already incremented).
+void AdamUpdate(const torch::optim::AdamOptions& o, int64_t step, torch::Tensor param, const torch::Tensor& grad,
+                torch::Tensor exp_avg, torch::Tensor exp_avg_sq) {
+  const double beta1 = std::get<0>(o.betas()), beta2 = std::get<1>(o.betas());
+  const double bias1 = 1.0 - std::pow(beta1, static_cast<double>(step));
+  const double bias2 = 1.0 - std::pow(beta2, static_cast<double>(step));
+  exp_avg.mul_(beta1).add_(grad, 1.0 - beta1);
+  exp_avg_sq.mul_(beta2).addcmul_(grad, grad, 1.0 - beta2);
+  const torch::Tensor denom = (exp_avg_sq.sqrt() / std::sqrt(bias2)).add_(o.eps());
+  param.addcdiv_(exp_avg, denom, -o.lr() / bias1);
+}
+
+const std::vector<torch::Tensor>& MemberParams(torch::optim::Adam& opt, size_t expect) {
+  if (opt.param_groups().size() != 1 || opt.param_groups().front().params().size() != expect) {
+    throw std::invalid_argument("FlatAdam: a member's optimizer needs one group of " + std::to_string(expect) +
+                                " parameters");
+  }
+  return opt.param_groups().front().params();
+}
+
 }  // namespace
 
 FlatAdam::FlatAdam(torch::optim::Adam& opt, int members) : opt_(opt), members_(members) {
@@ -29,17 +49,10 @@ FlatAdam::FlatAdam(torch::optim::Adam& opt, int members) : opt_(opt), members_(m
       throw std::invalid_argument("FlatAdam: a parameter of shape " + c10::str(p.sizes()) + " is not stacked over " +
                                   std::to_string(members_) + " members");
     }
-    offsets_.push_back(offsets_.back() + p.numel());
+    offsets_.push_back(offsets_.back() + p.numel() / members_);
   }
-  const int64_t n = offsets_.back();
-  member_size_ = n / members_;
-  if (members_ > 1) {
-    member_of_ = torch::empty({n}, torch::kLong);
-    for (size_t k = 0; k < params_.size(); ++k) {
-      const int64_t len = (offsets_[k + 1] - offsets_[k]) / members_;
-      for (int m = 0; m < members_; ++m) member_of_.narrow(0, offsets_[k] + m * len, len).fill_(m);
-    }
-  }
+  member_size_ = offsets_.back();
+  const int64_t n = member_size_ * members_;
   param_ = torch::empty({n});
   grad_all_ = torch::zeros({n + members_});
   grad_ = grad_all_.narrow(0, 0, n);
@@ -56,10 +69,15 @@ void FlatAdam::Link(bool copy_state) {
   for (size_t k = 0; k < params_.size(); ++k) {
     torch::Tensor& p = params_[k];
     const int64_t lo = offsets_[k], len = offsets_[k + 1] - offsets_[k];
-    const auto view = [&](const torch::Tensor& flat) { return flat.narrow(0, lo, len).view(p.sizes()); };
+    // member-major: [members, member_size] with this parameter's columns [lo, lo + len)
+    const auto view = [&](const torch::Tensor& flat) {
+      return flat.view({members_, member_size_}).narrow(1, lo, len).view(p.sizes());
+    };
     view(param_).copy_(p.detach());
     p.set_data(view(param_));
-    p.mutable_grad() = view(grad_);
+    // an ensemble's gradients come in through SetMemberGrads (a step of some members beside one
+    // of others shares no gradient tensor); one network's accumulate here
+    if (members_ == 1) p.mutable_grad() = view(grad_);
     const std::string key = StateKey(p);
     auto it = state.find(key);
     if (it == state.end()) {
@@ -120,23 +138,97 @@ double FlatAdam::ClipGradNorm(double max_norm) {
   return total;
 }
 
-namespace {
+void FlatAdam::Step() { StepMembers(std::vector<char>(static_cast<size_t>(members_), 1)); }
 
-const std::vector<torch::Tensor>& MemberParams(torch::optim::Adam& opt, size_t expect) {
-  if (opt.param_groups().size() != 1 || opt.param_groups().front().params().size() != expect) {
-    throw std::invalid_argument("FlatAdam: a member's optimizer needs one group of " + std::to_string(expect) +
-                                " parameters");
+int FlatAdam::RangeEnd(int lo, int n) const {
+  const int hi = n < 0 ? members_ : lo + n;
+  if (lo < 0 || hi > members_ || hi < lo) {
+    throw std::out_of_range("FlatAdam: members [" + std::to_string(lo) + ", " + std::to_string(hi) + ") of " +
+                            std::to_string(members_));
   }
-  return opt.param_groups().front().params();
+  return hi;
 }
 
-}  // namespace
+void FlatAdam::ZeroMemberGrads(int lo, int n) {
+  const int hi = RangeEnd(lo, n);
+  MemberGrads(lo, hi - lo).zero_();
+}
+
+void FlatAdam::SetMemberGrads(int lo, const std::vector<torch::Tensor>& grads) {
+  torch::NoGradGuard no_grad;
+  if (grads.size() != params_.size()) throw std::invalid_argument("FlatAdam: one gradient per parameter");
+  const int n = grads.empty() ? 0 : static_cast<int>(grads.front().size(0));
+  const int hi = RangeEnd(lo, n);
+  const torch::Tensor g = MemberGrads(lo, hi - lo).view({hi - lo, member_size_});
+  for (size_t k = 0; k < grads.size(); ++k) {
+    const torch::Tensor dst = g.narrow(1, offsets_[k], offsets_[k + 1] - offsets_[k]);
+    if (grads[k].defined()) {
+      dst.copy_(grads[k].reshape({hi - lo, -1}));
+    } else {
+      dst.zero_();  // a parameter the loss does not reach
+    }
+  }
+}
+
+std::vector<double> FlatAdam::ClipMemberGradNorms(double max_norm, int lo, int n) {
+  torch::NoGradGuard no_grad;
+  const int hi = RangeEnd(lo, n);
+  const torch::Tensor g = MemberGrads(lo, hi - lo).view({hi - lo, member_size_});
+  const torch::Tensor norms = g.norm(2, 1).to(torch::kFloat64).contiguous();
+  std::vector<double> out(norms.data_ptr<double>(), norms.data_ptr<double>() + (hi - lo));
+  std::vector<double> coef(out.size(), 1.0);
+  bool any = false;
+  for (size_t j = 0; j < out.size(); ++j) {
+    const double c = max_norm / (out[j] + 1e-6);
+    if (c < 1.0) coef[j] = c, any = true;
+  }
+  if (any) ScaleMemberGrads(coef, lo);
+  return out;
+}
+
+void FlatAdam::ScaleMemberGrads(const std::vector<double>& scale, int lo) {
+  torch::NoGradGuard no_grad;
+  const int n = static_cast<int>(scale.size());
+  RangeEnd(lo, n);
+  if (n == 1) {
+    MemberGrads(lo, 1).mul_(scale.front());
+    return;
+  }
+  std::vector<float> s(scale.begin(), scale.end());
+  MemberGrads(lo, n).view({n, member_size_}).mul_(torch::from_blob(s.data(), {n, 1}, torch::kFloat32));
+}
+
+void FlatAdam::StepMembers(const std::vector<char>& active, int lo) {
+  torch::NoGradGuard no_grad;
+  const int n = static_cast<int>(active.size());
+  RangeEnd(lo, n);
+  const torch::optim::AdamOptions& o = Options(opt_);
+  const auto range = [&](const torch::Tensor& t, int from, int count) {
+    return t.narrow(0, from * member_size_, count * member_size_);
+  };
+  bool all = true;
+  for (int j = 0; j < n; ++j) all = all && active[j] && steps_[lo + j] == steps_[lo];
+  if (all && n > 0) {  // the common case: the range's members at one step count, in whole-range ops
+    for (int j = 0; j < n; ++j) ++steps_[lo + j];
+    AdamUpdate(o, steps_[lo], range(param_, lo, n), range(grad_, lo, n), range(exp_avg_, lo, n),
+               range(exp_avg_sq_, lo, n));
+  } else {
+    for (int j = 0; j < n; ++j) {
+      if (!active[j]) continue;
+      const int m = lo + j;
+      AdamUpdate(o, ++steps_[m], range(param_, m, 1), range(grad_, m, 1), range(exp_avg_, m, 1), range(exp_avg_sq_, m, 1));
+    }
+  }
+  if (members_ == 1) SyncStates();
+}
 
 void FlatAdam::ExportMember(int m, torch::optim::Adam& opt) const {
   torch::NoGradGuard no_grad;
   const std::vector<torch::Tensor>& ps = MemberParams(opt, params_.size());
   for (size_t k = 0; k < ps.size(); ++k) {
-    const auto slice = [&](const torch::Tensor& flat) { return MemberSlice(flat, k, m).view(ps[k].sizes()); };
+    const auto slice = [&](const torch::Tensor& flat) {
+      return flat.narrow(0, m * member_size_ + offsets_[k], offsets_[k + 1] - offsets_[k]).view(ps[k].sizes());
+    };
     torch::Tensor p = ps[k];
     p.copy_(slice(param_));
     auto st = std::make_unique<torch::optim::AdamParamState>();
@@ -152,7 +244,9 @@ void FlatAdam::ImportMember(int m, torch::optim::Adam& opt) {
   const std::vector<torch::Tensor>& ps = MemberParams(opt, params_.size());
   int64_t step = 0;
   for (size_t k = 0; k < ps.size(); ++k) {
-    const auto slice = [&](const torch::Tensor& flat) { return MemberSlice(flat, k, m).view(ps[k].sizes()); };
+    const auto slice = [&](const torch::Tensor& flat) {
+      return flat.narrow(0, m * member_size_ + offsets_[k], offsets_[k + 1] - offsets_[k]).view(ps[k].sizes());
+    };
     slice(param_).copy_(ps[k]);
     const auto it = opt.state().find(StateKey(ps[k]));
     const auto* st = it == opt.state().end() ? nullptr : static_cast<const torch::optim::AdamParamState*>(it->second.get());
@@ -166,79 +260,7 @@ void FlatAdam::ImportMember(int m, torch::optim::Adam& opt) {
     }
   }
   steps_.at(static_cast<size_t>(m)) = step;
-  SyncStates();
-}
-
-torch::Tensor FlatAdam::MemberSlice(const torch::Tensor& flat, size_t k, int m) const {
-  const int64_t len = (offsets_[k + 1] - offsets_[k]) / members_;
-  return flat.narrow(0, offsets_[k] + m * len, len);
-}
-
-std::vector<double> FlatAdam::ClipMemberGradNorms(double max_norm) {
-  torch::NoGradGuard no_grad;
-  if (members_ == 1) return {ClipGradNorm(max_norm)};
-  const torch::Tensor sq = torch::zeros({members_}).index_add_(0, member_of_, grad_ * grad_).to(torch::kFloat64);
-  std::vector<double> out(static_cast<size_t>(members_));
-  std::vector<double> coef(out.size(), 1.0);
-  bool any = false;
-  for (int m = 0; m < members_; ++m) {
-    out[m] = std::sqrt(sq.data_ptr<double>()[m]);
-    const double c = max_norm / (out[m] + 1e-6);
-    if (c < 1.0) coef[m] = c, any = true;
-  }
-  if (any) ScaleMemberGrads(coef);
-  return out;
-}
-
-void FlatAdam::ScaleMemberGrads(const std::vector<double>& scale) {
-  torch::NoGradGuard no_grad;
-  if (static_cast<int>(scale.size()) != members_) throw std::invalid_argument("FlatAdam: one scale per member");
-  if (members_ == 1) {
-    grad_.mul_(scale.front());
-    return;
-  }
-  std::vector<float> s(scale.begin(), scale.end());
-  grad_.mul_(torch::from_blob(s.data(), {members_}, torch::kFloat32).index_select(0, member_of_));
-}
-
-namespace {
-
-// The Adam update of one flat slice at step count `step` (already incremented).
-void AdamUpdate(const torch::optim::AdamOptions& o, int64_t step, torch::Tensor param, torch::Tensor grad,
-                torch::Tensor exp_avg, torch::Tensor exp_avg_sq) {
-  const double beta1 = std::get<0>(o.betas()), beta2 = std::get<1>(o.betas());
-  const double bias1 = 1.0 - std::pow(beta1, static_cast<double>(step));
-  const double bias2 = 1.0 - std::pow(beta2, static_cast<double>(step));
-  exp_avg.mul_(beta1).add_(grad, 1.0 - beta1);
-  exp_avg_sq.mul_(beta2).addcmul_(grad, grad, 1.0 - beta2);
-  const torch::Tensor denom = (exp_avg_sq.sqrt() / std::sqrt(bias2)).add_(o.eps());
-  param.addcdiv_(exp_avg, denom, -o.lr() / bias1);
-}
-
-}  // namespace
-
-void FlatAdam::Step() { StepMembers(std::vector<char>(static_cast<size_t>(members_), 1)); }
-
-void FlatAdam::StepMembers(const std::vector<char>& active) {
-  torch::NoGradGuard no_grad;
-  if (static_cast<int>(active.size()) != members_) throw std::invalid_argument("FlatAdam: one flag per member");
-  const torch::optim::AdamOptions& o = Options(opt_);
-  bool all = true;
-  for (int m = 0; m < members_; ++m) all = all && active[m] && steps_[m] == steps_[0];
-  if (all) {  // the common case: every member at one step count, in whole-buffer ops
-    for (int64_t& s : steps_) ++s;
-    AdamUpdate(o, steps_[0], param_, grad_, exp_avg_, exp_avg_sq_);
-  } else {
-    for (int m = 0; m < members_; ++m) {
-      if (!active[m]) continue;
-      ++steps_[m];
-      for (size_t k = 0; k < params_.size(); ++k) {
-        AdamUpdate(o, steps_[m], MemberSlice(param_, k, m), MemberSlice(grad_, k, m), MemberSlice(exp_avg_, k, m),
-                   MemberSlice(exp_avg_sq_, k, m));
-      }
-    }
-  }
-  SyncStates();
+  if (members_ == 1) SyncStates();
 }
 
 }  // namespace macmappo::learner

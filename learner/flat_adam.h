@@ -2,9 +2,11 @@
 // moments of a torch::optim::Adam are re-pointed into flat buffers, so zeroing, gradient clipping
 // and the Adam step are a few whole-buffer ops instead of several per parameter tensor (the
 // networks here have 12-13 small tensors each, and per-op overhead dominated those phases).
-// An ensemble of M networks stacked on a leading dim (common::CriticEnsemble): member m's part
-// of each parameter is the m-th of its M equal slices; each member clips its own gradient norm
-// and keeps its own step count, as M separate optimizers would.
+// An ensemble of M networks stacked on a leading dim (common::CriticEnsemble) is laid out member
+// by member: member m's parameters, gradients and moments are one contiguous slice, a run of
+// members [lo, lo + n) one contiguous range, so steps of disjoint member ranges can run on
+// different threads. Each member clips its own gradient norm and keeps its own step count, as
+// M separate optimizers would.
 #pragma once
 
 #include <torch/torch.h>
@@ -25,17 +27,26 @@ class FlatAdam {
   // Scales the gradients so their global 2-norm is at most `max_norm` (as
   // torch::nn::utils::clip_grad_norm_); returns the norm before scaling. One member only.
   double ClipGradNorm(double max_norm);
-  // The same per member: each member's gradient is clipped to `max_norm` on its own; returns
-  // the members' norms before scaling.
-  std::vector<double> ClipMemberGradNorms(double max_norm);
-  // Multiplies member m's gradient by `scale[m]` (a learner group's weighting by rows).
-  void ScaleMemberGrads(const std::vector<double>& scale);
   // One Adam step (the formulas of torch::optim::Adam, with the group's current lr), and every
   // parameter's step count + 1.
   void Step();
-  // One Adam step of the members with `active[m]` set; the others keep their parameters,
+
+  // Per member, on members [lo, lo + n) (n = -1: to the last). Steps on disjoint ranges may run
+  // at once on different threads.
+  void ZeroMemberGrads(int lo = 0, int n = -1);
+  // Sets the members' gradients: grads[k] is the gradient of parameter k's slice [lo, lo + n).
+  void SetMemberGrads(int lo, const std::vector<torch::Tensor>& grads);
+  // Each member's gradient clipped to `max_norm` on its own; the members' norms before scaling.
+  std::vector<double> ClipMemberGradNorms(double max_norm, int lo = 0, int n = -1);
+  // Multiplies member lo + j's gradient by scale[j] (a learner group's weighting by rows).
+  void ScaleMemberGrads(const std::vector<double>& scale, int lo = 0);
+  // One Adam step of the members lo + j with active[j] set; the others keep their parameters,
   // moments and step counts (a separate optimizer that did not step).
-  void StepMembers(const std::vector<char>& active);
+  void StepMembers(const std::vector<char>& active, int lo = 0);
+  // The members' gradients (one contiguous range) and their weight slots in grad_with_weight.
+  torch::Tensor MemberGrads(int lo, int n) { return grad_.narrow(0, lo * member_size_, n * member_size_); }
+  torch::Tensor MemberWeights(int lo, int n) { return grad_all_.narrow(0, members_ * member_size_ + lo, n); }
+
   // After the parameters were loaded (Module::load replaces their storage) and the optimizer's
   // state was loaded: copies both into the flat buffers and re-points them.
   void Relink();
@@ -72,15 +83,14 @@ class FlatAdam {
  private:
   void Link(bool copy_state);
   void SyncStates();  // the optimizer's per-parameter step counts from steps_ (one member)
-  torch::Tensor MemberSlice(const torch::Tensor& flat, size_t k, int m) const;  // member m's part of params_[k]
+  int RangeEnd(int lo, int n) const;  // lo + n, checked; n = -1: members_
 
   torch::optim::Adam& opt_;
   int members_ = 1;
   int64_t member_size_ = 0;       // parameters per member
   std::vector<int64_t> steps_;    // per member
   std::vector<torch::Tensor> params_;
-  std::vector<int64_t> offsets_;  // params_[k] is [offsets_[k], offsets_[k + 1])
-  torch::Tensor member_of_;       // members > 1: each flat element's member (int64)
+  std::vector<int64_t> offsets_;  // params_[k]'s member slices: m * member_size_ + [offsets_[k], offsets_[k + 1])
   std::vector<torch::optim::AdamParamState*> states_;  // params_[k]'s state in opt_ (set by Link)
   torch::Tensor param_, grad_all_, grad_, exp_avg_, exp_avg_sq_;  // grad_: grad_all_ but its last slots
 };

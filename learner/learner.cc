@@ -144,8 +144,10 @@ int64_t Learner::CurrentBatchSize() const {
 void Learner::JoinGroup(LearnerGroup* group) {
   group_ = group;
   const std::vector<FlatAdam*> flat = impl_->all_flat();
-  // the control channel, and one per update thread (each thread's bucket, see Update)
-  group_->OpenChannels(1 + std::min(config_.update_threads, static_cast<int>(flat.size())));
+  // the control channel, and one per update thread that has a chain (each thread's bucket, see
+  // Update: the actors' chains and the critic ensemble's shards)
+  const int chains = policy_->num_roles() + CriticShards();
+  group_->OpenChannels(1 + std::min(config_.update_threads, chains));
   // rank 0's state, to every rank: the flat weights and moments, then the scalars
   for (FlatAdam* f : flat) {
     for (torch::Tensor* t : f->state_buffers()) group_->Broadcast(*t, 0);
@@ -217,6 +219,8 @@ bool Learner::ReadyToUpdate() const {
 }
 
 common::WeightsBlob Learner::ExportWeights() { return policy_->Export(counters_.version); }
+
+int Learner::CriticShards() const { return std::min(impl_->critics->members(), config_.critic_shards); }
 
 common::Critic Learner::critic(int c) {
   if (c < 0 || c >= impl_->n_critics) throw std::out_of_range("critic " + std::to_string(c) + " of " + std::to_string(impl_->n_critics));
@@ -320,66 +324,77 @@ void CriticTargets(const std::vector<std::vector<int64_t>>& rows, const CriticVa
 // ensemble (its members' figures apart).
 struct MinibatchTask {
   enum Kind { kActor, kCritics };
-  MinibatchTask(Kind k, int i) : kind(k), index(i) {}
+  MinibatchTask(Kind k, int i, int lo = 0, int n = 1) : kind(k), index(i), member_lo(lo), member_count(n) {}
   Kind kind;
-  int index;  // role (actors)
+  int index;  // role (actors), shard (critics)
+  int member_lo, member_count;  // the critic ensemble's members [lo, lo + count) this chain steps
   bool ran = false;  // false when this network's share of the minibatch is empty
   double rows = 0;   // this rank's rows of the minibatch (a group's bucket weighs by them)
   double loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0, grad_norm = 0;
-  // the critic ensemble, per member: rows, loss, gradient norm before clipping, whether it ran
+  // the critic ensemble, per member of the shard: rows, loss, gradient norm before clipping,
+  // whether it ran
   std::vector<double> member_rows, member_loss, member_norm;
   std::vector<char> member_ran;
   UpdateStats stats;  // its forward / backward / optimizer seconds
 };
 
+// One network's part of a group step's bucket: members [lo, lo + rows.size()) of `opt` (an
+// actor: its one member), with this rank's rows of the minibatch for each.
+struct BucketPart {
+  FlatAdam* opt;
+  int lo;
+  std::vector<double> rows;
+};
+
 // A group step's bucket: the networks one update thread steps at one minibatch step. Their
-// gradients, each member's scaled by this rank's rows for it, and those rows (each buffer's
-// last slots, one per member) go through one all-reduce; the sum over ranks divided by the
-// summed rows is each member's gradient of the mean loss over every rank's minibatch rows. Then
-// each member with rows on any rank clips and steps. `grad_norms[i][m]` gets network i's member
-// m's norm before clipping (0 for a member that did not step).
-void GroupBucketStep(const std::vector<FlatAdam*>& opts, const std::vector<std::vector<double>>& rows,
-                     LearnerGroup& group, int channel, double max_grad_norm,
+// gradients, each member's scaled by this rank's rows for it, and those rows (each member's
+// weight slot) go through one all-reduce; the sum over ranks divided by the summed rows is each
+// member's gradient of the mean loss over every rank's minibatch rows. Then each member with
+// rows on any rank clips and steps. `grad_norms[i][j]` gets part i's member j's norm before
+// clipping (0 for a member that did not step).
+void GroupBucketStep(const std::vector<BucketPart>& parts, LearnerGroup& group, int channel, double max_grad_norm,
                      std::vector<std::vector<double>>& grad_norms, UpdateStats& st) {
   torch::NoGradGuard no_grad;
   Clock::time_point t0 = Clock::now();
-  std::vector<torch::Tensor> parts;
-  for (size_t i = 0; i < opts.size(); ++i) {
-    opts[i]->ScaleMemberGrads(rows[i]);
-    torch::Tensor& all = opts[i]->grad_with_weight();
-    const int64_t members = opts[i]->members();
-    for (int64_t m = 0; m < members; ++m) all.data_ptr<float>()[all.numel() - members + m] = static_cast<float>(rows[i][m]);
-    parts.push_back(all);
+  std::vector<torch::Tensor> views;  // per part: its gradients, then its weight slots
+  for (const BucketPart& p : parts) {
+    const int n = static_cast<int>(p.rows.size());
+    p.opt->ScaleMemberGrads(p.rows, p.lo);
+    torch::Tensor w = p.opt->MemberWeights(p.lo, n);
+    for (int j = 0; j < n; ++j) w.data_ptr<float>()[j] = static_cast<float>(p.rows[j]);
+    views.push_back(p.opt->MemberGrads(p.lo, n));
+    views.push_back(w);
   }
-  torch::Tensor bucket = parts.size() == 1 ? parts.front() : torch::cat(parts);
+  torch::Tensor bucket = torch::cat(views);
   const Clock::time_point t_ar = Clock::now();
   group.AllReduceSum(bucket, channel);
   st.allreduce_s += Since(t_ar);
   int64_t at = 0;
-  for (torch::Tensor& p : parts) {
-    if (parts.size() > 1) p.copy_(bucket.narrow(0, at, p.numel()));
-    at += p.numel();
+  for (torch::Tensor& v : views) {
+    v.copy_(bucket.narrow(0, at, v.numel()));
+    at += v.numel();
   }
-  grad_norms.assign(opts.size(), {});
-  for (size_t i = 0; i < opts.size(); ++i) {
-    const torch::Tensor& all = opts[i]->grad_with_weight();
-    const int64_t members = opts[i]->members();
-    std::vector<double> scale(static_cast<size_t>(members), 1.0);
-    std::vector<char> active(static_cast<size_t>(members), 0);
+  grad_norms.assign(parts.size(), {});
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const BucketPart& p = parts[i];
+    const int n = static_cast<int>(p.rows.size());
+    const torch::Tensor w = p.opt->MemberWeights(p.lo, n);
+    std::vector<double> scale(static_cast<size_t>(n), 1.0);
+    std::vector<char> active(static_cast<size_t>(n), 0);
     bool any = false;
-    for (int64_t m = 0; m < members; ++m) {
-      const double total = all.data_ptr<float>()[all.numel() - members + m];
+    for (int j = 0; j < n; ++j) {
+      const double total = w.data_ptr<float>()[j];
       if (total <= 0) continue;  // no rank had rows for this member at this step
-      scale[m] = 1.0 / total, active[m] = 1, any = true;
+      scale[j] = 1.0 / total, active[j] = 1, any = true;
     }
-    grad_norms[i].assign(static_cast<size_t>(members), 0.0);
+    grad_norms[i].assign(static_cast<size_t>(n), 0.0);
     if (!any) continue;
-    opts[i]->ScaleMemberGrads(scale);
-    const std::vector<double> norms = opts[i]->ClipMemberGradNorms(max_grad_norm);
-    for (int64_t m = 0; m < members; ++m) {
-      if (active[m]) grad_norms[i][m] = norms[m];
+    p.opt->ScaleMemberGrads(scale, p.lo);
+    const std::vector<double> norms = p.opt->ClipMemberGradNorms(max_grad_norm, p.lo, n);
+    for (int j = 0; j < n; ++j) {
+      if (active[j]) grad_norms[i][j] = norms[j];
     }
-    opts[i]->StepMembers(active);
+    p.opt->StepMembers(active, p.lo);
   }
   st.optimizer_s += Since(t0);
 }
@@ -767,10 +782,22 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   const auto critic_rows_of = [&](int c) -> int64_t { return c_old[c].defined() ? c_old[c].size(0) : 0; };
   int64_t all_critic_rows = 0;
   for (int m = 0; m < members; ++m) all_critic_rows += critic_rows_of(m % n_critics);
-  if (all_critic_rows > 0 || group_ != nullptr) chains.emplace_back(MinibatchTask::kCritics, 0);
+  // The ensemble's members step in shards, one chain each: disjoint member ranges of the one
+  // module and optimizer (ForwardMembers, FlatAdam's member ranges), critic_shards of them (at
+  // most one per member), so the critics' work spreads over the update threads beside the
+  // actors' chains.
+  if (all_critic_rows > 0 || group_ != nullptr) {
+    const int shards = CriticShards();
+    for (int k = 0; k < shards; ++k) {
+      const int lo = members * k / shards, hi = members * (k + 1) / shards;
+      chains.emplace_back(MinibatchTask::kCritics, k, lo, hi - lo);
+    }
+  }
   const auto rows_of = [&](const MinibatchTask& t) -> int64_t {
-    if (t.kind == MinibatchTask::kCritics) return all_critic_rows;
-    return a_in[t.index].defined() ? a_in[t.index].size(0) : 0;
+    if (t.kind == MinibatchTask::kActor) return a_in[t.index].defined() ? a_in[t.index].size(0) : 0;
+    int64_t rows = 0;
+    for (int m = t.member_lo; m < t.member_lo + t.member_count; ++m) rows += critic_rows_of(m % n_critics);
+    return rows;
   };
   // the ensemble's minibatch inputs are gathered from every critic's rows at once (and a zero
   // row, the padding of a member with fewer rows than the largest)
@@ -792,89 +819,97 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   for (int e = 0; e < ppo.ppo_epochs; ++e) {
     for (int mb = 0; mb < n_mb; ++mb) results.insert(results.end(), chains.begin(), chains.end());
   }
-  // One minibatch step of every critic and cost critic at once: member m (critic c = m %
+  // One minibatch step of a shard's critics and cost critics at once: member m (critic c = m %
   // n_critics) on rows [lo, hi) of its critic's permutation, padded to the most rows any member
-  // has; its loss is the mean over its own rows (as a separate critic's), their sum is
-  // backpropagated (members share no parameter), then each member clips and steps on its own.
+  // has; its loss is the mean over its own rows (as a separate critic's), their
+  // sum is backpropagated (members share no parameter), then each member clips and steps on its
+  // own.
   const auto critics_step = [&](MinibatchTask& task, int epoch, int mb) {
     UpdateStats& ts = task.stats;
-    std::vector<int64_t> lo(members), cnt(members);
-    int64_t most = 0;
+    const int first = task.member_lo, count = task.member_count;
+    std::vector<int64_t> lo(count), cnt(count);
+    // padded to the most rows ANY member has at this step, so every shard layout computes each
+    // member on the same shapes: the same bits with any number of update threads
+    int64_t most = 0, mine = 0;
     for (int m = 0; m < members; ++m) {
       const auto [l, h] = mb_range(critic_rows_of(m % n_critics), mb);
-      lo[m] = l, cnt[m] = h - l, most = std::max(most, h - l);
+      most = std::max(most, h - l);
+      if (m >= first && m < first + count) lo[m - first] = l, cnt[m - first] = h - l, mine = std::max(mine, h - l);
     }
-    task.member_rows.assign(members, 0.0);
-    task.member_loss.assign(members, 0.0);
-    task.member_norm.assign(members, 0.0);
-    task.member_ran.assign(members, 0);
+    task.member_rows.assign(count, 0.0);
+    task.member_loss.assign(count, 0.0);
+    task.member_norm.assign(count, 0.0);
+    task.member_ran.assign(count, 0);
     // each member's ValueNorm folds its minibatch's returns in first (a group: every rank's)
-    for (int m = 0; m < members && ppo.use_valuenorm; ++m) {
-      const int sig = m / n_critics, c = m % n_critics;
+    for (int j = 0; j < count && ppo.use_valuenorm; ++j) {
+      const int m = first + j, sig = m / n_critics, c = m % n_critics;
       ValueNorm& norm = (sig == 0 ? value_norms_ : cost_value_norms_)[c];
       if (group_ != nullptr) {
         const double* mo = &agreed[mb_stat(sig, epoch, mb, c)];
         if (mo[0] > 0) norm.UpdateMoments(mo[1] / mo[0], mo[2] / mo[0]);
-      } else if (cnt[m] > 0) {
+      } else if (cnt[j] > 0) {
         const int64_t* perm = c_perm[epoch][c].data_ptr<int64_t>();
         const double* rv = (sig == 0 ? c_ret : cc_ret)[c].data_ptr<double>();
         std::vector<double> mb_ret;
-        for (int64_t k = 0; k < cnt[m]; ++k) mb_ret.push_back(rv[perm[lo[m] + k]]);
+        for (int64_t k = 0; k < cnt[j]; ++k) mb_ret.push_back(rv[perm[lo[j] + k]]);
         norm.Update(mb_ret);
       }
     }
     FlatAdam& opt = *impl_->critic_flat;
-    if (most == 0) {  // a group's rank without rows for this step: it takes the group's step
-      opt.ZeroGrad();
+    if (mine == 0) {  // a group's rank without rows for this step: it takes the group's step
+      opt.ZeroMemberGrads(first, count);
       return;
     }
     task.ran = true;
     Clock::time_point t0 = Clock::now();
-    const int64_t n = members * most;
-    torch::Tensor idx = torch::empty({n}, torch::kLong), old_v = torch::zeros({members, most}),
-                  target = torch::zeros({members, most});
+    torch::Tensor idx = torch::empty({count * most}, torch::kLong), old_v = torch::zeros({count, most}),
+                  target = torch::zeros({count, most});
     int64_t* pi = idx.data_ptr<int64_t>();
     float *po = old_v.data_ptr<float>(), *pt = target.data_ptr<float>();
-    for (int m = 0; m < members; ++m) {
-      const int sig = m / n_critics, c = m % n_critics;
-      task.member_rows[m] = static_cast<double>(cnt[m]);
-      task.member_ran[m] = cnt[m] > 0;
-      std::fill(pi + m * most, pi + (m + 1) * most, zero_row);
-      if (cnt[m] == 0) continue;
+    for (int j = 0; j < count; ++j) {
+      const int m = first + j, sig = m / n_critics, c = m % n_critics;
+      task.member_rows[j] = static_cast<double>(cnt[j]);
+      task.member_ran[j] = cnt[j] > 0;
+      std::fill(pi + j * most, pi + (j + 1) * most, zero_row);
+      if (cnt[j] == 0) continue;
       const ValueNorm& norm = (sig == 0 ? value_norms_ : cost_value_norms_)[c];
       const double mean = ppo.use_valuenorm ? norm.mean() : 0.0, sd = ppo.use_valuenorm ? std::sqrt(norm.var()) : 1.0;
       const int64_t* perm = c_perm[epoch][c].data_ptr<int64_t>();
       const float* ov = (sig == 0 ? c_old : cc_old)[c].data_ptr<float>();
       const double* rv = (sig == 0 ? c_ret : cc_ret)[c].data_ptr<double>();
-      for (int64_t k = 0; k < cnt[m]; ++k) {
-        const int64_t j = m * most + k, row = perm[lo[m] + k];
-        pi[j] = critic_base[c] + row;
-        po[j] = ov[row];
-        pt[j] = static_cast<float>((rv[row] - mean) / sd);
+      for (int64_t k = 0; k < cnt[j]; ++k) {
+        const int64_t at = j * most + k, row = perm[lo[j] + k];
+        pi[at] = critic_base[c] + row;
+        po[at] = ov[row];
+        pt[at] = static_cast<float>((rv[row] - mean) / sd);
       }
     }
-    const torch::Tensor v = impl_->critics->forward(critic_all.index_select(0, idx).view({members, most, -1}));
+    const common::CriticEnsembleImpl::MemberPass pass =
+        impl_->critics->ForwardMembers(critic_all.index_select(0, idx).view({count, most, -1}), first, count);
     torch::Tensor per_member;
     {
       RECORD_USER_SCOPE(kLossScope);  // for `bench update`'s split by op kind
-      per_member = EnsembleValueLoss(v, old_v, target, cnt, ppo.clip, ppo.clip_value_loss, ppo.use_huber, ppo.huber_delta);
+      per_member = EnsembleValueLoss(pass.values, old_v, target, cnt, ppo.clip, ppo.clip_value_loss, ppo.use_huber,
+                                     ppo.huber_delta);
     }
     ts.forward_s += Since(t0);
     t0 = Clock::now();
+    (per_member.sum() * ppo.value_loss_coef).backward();
+    std::vector<torch::Tensor> grads;
+    for (const torch::Tensor& leaf : pass.leaves) grads.push_back(leaf.grad());
     {
       RECORD_USER_SCOPE(kOptimizerScope);
-      opt.ZeroGrad();
+      opt.SetMemberGrads(first, grads);
     }
-    (per_member.sum() * ppo.value_loss_coef).backward();
     ts.backward_s += Since(t0);
     const torch::Tensor pl = per_member.detach().to(torch::kFloat64).contiguous();
-    for (int m = 0; m < members; ++m) task.member_loss[m] = pl.data_ptr<double>()[m];
+    for (int j = 0; j < count; ++j) task.member_loss[j] = pl.data_ptr<double>()[j];
     if (group_ != nullptr) return;  // a group steps in the step's bucket
     t0 = Clock::now();
     RECORD_USER_SCOPE(kOptimizerScope);
-    const std::vector<double> norms = opt.ClipMemberGradNorms(ppo.max_grad_norm);
-    for (int m = 0; m < members; ++m) task.member_norm[m] = task.member_ran[m] ? norms[m] : 0.0;
-    opt.StepMembers(task.member_ran);
+    const std::vector<double> norms = opt.ClipMemberGradNorms(ppo.max_grad_norm, first, count);
+    for (int j = 0; j < count; ++j) task.member_norm[j] = task.member_ran[j] ? norms[j] : 0.0;
+    opt.StepMembers(task.member_ran, first);
     ts.optimizer_s += Since(t0);
   };
   const auto run_step = [&](MinibatchTask& task, int epoch, int mb) {
@@ -945,19 +980,22 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       // thread's channel (thread t runs chains t, t + threads, ...: channel 1 + t), then their steps
       RunChainsInFixedOrder(chains.size(), steps, config_.update_threads, [&](const std::vector<size_t>& ks, int64_t step) {
         const int epoch = first + static_cast<int>(step / n_mb), mb = static_cast<int>(step % n_mb);
-        std::vector<FlatAdam*> opts;
-        std::vector<std::vector<double>> rows, norms;
+        std::vector<BucketPart> parts;
+        std::vector<std::vector<double>> norms;
         std::vector<MinibatchTask*> tasks;
         for (size_t k : ks) {
           MinibatchTask& task = results[(static_cast<size_t>(epoch) * n_mb + mb) * chains.size() + k];
           run_step(task, epoch, mb);
           tasks.push_back(&task);
-          const bool actor = task.kind == MinibatchTask::kActor;
-          rows.push_back(actor ? std::vector<double>{task.rows} : task.member_rows);
-          if (!actor && rows.back().empty()) rows.back().assign(static_cast<size_t>(members), 0.0);
-          opts.push_back(actor ? impl_->actor_flat[task.index].get() : impl_->critic_flat.get());
+          if (task.kind == MinibatchTask::kActor) {
+            parts.push_back({impl_->actor_flat[task.index].get(), 0, {task.rows}});
+          } else {
+            std::vector<double> r = task.member_rows;
+            if (r.empty()) r.assign(static_cast<size_t>(task.member_count), 0.0);
+            parts.push_back({impl_->critic_flat.get(), task.member_lo, r});
+          }
         }
-        GroupBucketStep(opts, rows, *group_, 1 + static_cast<int>(ks.front()), ppo.max_grad_norm, norms,
+        GroupBucketStep(parts, *group_, 1 + static_cast<int>(ks.front()), ppo.max_grad_norm, norms,
                         tasks.front()->stats);
         for (size_t i = 0; i < tasks.size(); ++i) {
           if (tasks[i]->kind == MinibatchTask::kActor) {
@@ -975,6 +1013,8 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       const int terms_before = n_terms;
       ++st.epochs;
       for (int mb = 0; mb < n_mb; ++mb) {
+        double norm_sum = 0;  // the value critics' gradient norms at this step (mean over them)
+        int ran = 0;
         for (size_t k = 0; k < chains.size(); ++k) {
           const MinibatchTask& task = results[(static_cast<size_t>(e) * n_mb + mb) * chains.size() + k];
           if (!task.ran) continue;
@@ -992,24 +1032,22 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
               ++n_terms;
               break;
             case MinibatchTask::kCritics: {
-              double norm_sum = 0;
-              int ran = 0;
-              for (int m = 0; m < members; ++m) {
-                if (!task.member_ran[m]) continue;
-                if (m < n_critics) {
-                  sum_vl += task.member_loss[m];
+              for (int j = 0; j < task.member_count; ++j) {
+                if (!task.member_ran[j]) continue;
+                if (task.member_lo + j < n_critics) {
+                  sum_vl += task.member_loss[j];
                   ++n_vterms;
-                  norm_sum += task.member_norm[m];
+                  norm_sum += task.member_norm[j];
                   ++ran;
                 } else {
-                  sum_cvl += task.member_loss[m];
+                  sum_cvl += task.member_loss[j];
                 }
               }
-              if (ran > 0) st.critic_grad_norm = norm_sum / ran;
               break;
             }
           }
         }
+        if (ran > 0) st.critic_grad_norm = norm_sum / ran;
       }
       // early stop: this epoch moved the policy further than target_kl from the behaviour policy
       // (in a group: the mean over every rank's minibatches, so all ranks stop together)

@@ -107,6 +107,8 @@ class Learner {
   // Critic c (value critics; one per agent with critic_per_agent, else one) and its ValueNorm,
   // e.g. to evaluate states by hand. c in [0, num_critics()).
   int num_critics() const { return static_cast<int>(value_norms_.size()); }
+  // The critic ensemble's shards (config critic_shards, at most one per member).
+  int CriticShards() const;
   // A copy of critic c as a module of its own (the critics train as one ensemble).
   common::Critic critic(int c);
   const ValueNorm& value_norm(int c) const { return value_norms_.at(static_cast<size_t>(c)); }

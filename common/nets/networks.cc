@@ -171,18 +171,33 @@ CriticEnsembleImpl::CriticEnsembleImpl(const std::vector<Critic>& members, int i
   }
 }
 
-torch::Tensor CriticEnsembleImpl::forward(const torch::Tensor& x_in) {
+torch::Tensor CriticEnsembleImpl::forward(const torch::Tensor& x) { return Run(x, stacked_); }
+
+CriticEnsembleImpl::MemberPass CriticEnsembleImpl::ForwardMembers(const torch::Tensor& x, int lo, int n) {
+  if (lo < 0 || n < 1 || lo + n > members_ || x.size(0) != n) {
+    throw std::invalid_argument("critic ensemble: members [" + std::to_string(lo) + ", " + std::to_string(lo + n) +
+                                ") of " + std::to_string(members_) + " for an input of " + std::to_string(x.size(0)));
+  }
+  MemberPass out;
+  // variable_data(): a new version counter, so the in-place Adam steps of other members (the
+  // same storage) leave the autograd checks of this pass alone
+  for (const torch::Tensor& p : stacked_) out.leaves.push_back(p.variable_data().narrow(0, lo, n).requires_grad_(true));
+  out.values = Run(x, out.leaves);
+  return out;
+}
+
+torch::Tensor CriticEnsembleImpl::Run(const torch::Tensor& x_in, const std::vector<torch::Tensor>& params) const {
   const NormAct act = config_.activation == "relu" ? NormAct::kRelu : NormAct::kTanh;
   const size_t lin = config_.feature_norm ? 2 : 0, norms = lin + 2 * static_cast<size_t>(config_.layers);
   torch::Tensor x = x_in;
   // each member's rows are one group of the fused activation + LayerNorm (its own affine)
-  if (config_.feature_norm) x = ActLayerNorm(x, stacked_[0], stacked_[1], NormAct::kNone);
+  if (config_.feature_norm) x = ActLayerNorm(x, params[0], params[1], NormAct::kNone);
   for (int i = 0; i < config_.layers; ++i) {
-    x = torch::baddbmm(stacked_[lin + 2 * i + 1].unsqueeze(1), x, stacked_[lin + 2 * i].transpose(1, 2));
-    x = ActLayerNorm(x, stacked_[norms + 2 * i], stacked_[norms + 2 * i + 1], act);
+    x = torch::baddbmm(params[lin + 2 * i + 1].unsqueeze(1), x, params[lin + 2 * i].transpose(1, 2));
+    x = ActLayerNorm(x, params[norms + 2 * i], params[norms + 2 * i + 1], act);
   }
   const size_t v = norms + 2 * static_cast<size_t>(config_.layers);
-  return torch::baddbmm(stacked_[v + 1].unsqueeze(1), x, stacked_[v].transpose(1, 2)).squeeze(-1);
+  return torch::baddbmm(params[v + 1].unsqueeze(1), x, params[v].transpose(1, 2)).squeeze(-1);
 }
 
 std::vector<float> CriticEnsembleImpl::MemberParameters(int m) {

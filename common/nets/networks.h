@@ -78,6 +78,15 @@ struct CriticEnsembleImpl : torch::nn::Module {
   CriticEnsembleImpl(const std::vector<Critic>& members, int in_dim, const MlpConfig& config);
   // x [M, B, in] -> values [M, B].
   torch::Tensor forward(const torch::Tensor& x);
+  // Members [lo, lo + n) alone, for training: x [n, B, in] -> values [n, B], computed from
+  // `leaves`, fresh leaf tensors that view those members' parameters (Critic's order, each
+  // [n, ...]); backward fills the leaves' gradients and no other tensor's, so steps of disjoint
+  // member ranges can run at once.
+  struct MemberPass {
+    torch::Tensor values;
+    std::vector<torch::Tensor> leaves;
+  };
+  MemberPass ForwardMembers(const torch::Tensor& x, int lo, int n);
 
   int members() const { return members_; }
   // Member m's parameters in Critic's order, flattened (FlattenParameters of a Critic).
@@ -90,6 +99,8 @@ struct CriticEnsembleImpl : torch::nn::Module {
  private:
   int members_ = 0, in_dim_ = 0;
   MlpConfig config_;
+  torch::Tensor Run(const torch::Tensor& x, const std::vector<torch::Tensor>& params) const;
+
   std::vector<torch::Tensor> stacked_;  // Critic's parameters, in its order, each [M, ...]
 };
 TORCH_MODULE(CriticEnsemble);

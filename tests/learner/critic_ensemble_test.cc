@@ -100,16 +100,30 @@ TEST(CriticEnsembleTest, MinibatchStepsLeaveTheLossesAndWeightsOfSeparateCritics
       sep_norm[m] = torch::nn::utils::clip_grad_norm_(sep[m]->parameters(), max_norm);
       sep_opt[m]->step();
     }
-    // the ensemble's step
-    const torch::Tensor per = EnsembleValueLoss(ens->forward(x), old_v, target, rows[step], clip, true, true, huber);
-    flat.ZeroGrad();
-    (per.sum() * 0.5).backward();
-    const std::vector<double> norms = flat.ClipMemberGradNorms(max_norm);
+    // the ensemble's step, as the learner takes it: in two shards of members ([0, 2) and [2, 3)),
+    // each through its own leaves, gradients set into the flat buffer, clipped and stepped per
+    // member range
+    std::vector<double> per(kMembers), norms;
+    for (const auto& [lo, n] : {std::pair<int, int>{0, 2}, std::pair<int, int>{2, 1}}) {
+      const common::CriticEnsembleImpl::MemberPass pass = ens->ForwardMembers(x.narrow(0, lo, n), lo, n);
+      const std::vector<int64_t> r(rows[step].begin() + lo, rows[step].begin() + lo + n);
+      const torch::Tensor l = EnsembleValueLoss(pass.values, old_v.narrow(0, lo, n), target.narrow(0, lo, n), r, clip,
+                                                true, true, huber);
+      (l.sum() * 0.5).backward();
+      std::vector<torch::Tensor> grads;
+      for (const torch::Tensor& leaf : pass.leaves) grads.push_back(leaf.grad());
+      flat.SetMemberGrads(lo, grads);
+      const std::vector<double> nm = flat.ClipMemberGradNorms(max_norm, lo, n);
+      std::vector<char> active;
+      for (int64_t k : r) active.push_back(k > 0);
+      flat.StepMembers(active, lo);
+      for (int j = 0; j < n; ++j) per[lo + j] = l[j].item<double>();
+      norms.insert(norms.end(), nm.begin(), nm.end());
+    }
     std::vector<char> active;
     for (int64_t r : rows[step]) active.push_back(r > 0);
-    flat.StepMembers(active);
     for (int m = 0; m < kMembers; ++m) {
-      EXPECT_NEAR(per[m].item<double>(), sep_loss[m], 1e-5 * (1.0 + sep_loss[m])) << "step " << step << " member " << m;
+      EXPECT_NEAR(per[m], sep_loss[m], 1e-5 * (1.0 + sep_loss[m])) << "step " << step << " member " << m;
       if (active[m]) {
         EXPECT_NEAR(norms[m], sep_norm[m], 1e-4 * (1.0 + sep_norm[m])) << "step " << step << " member " << m;
       }

@@ -197,6 +197,36 @@ TEST(LearnerTest, TrainingTheNetworksOnSeveralThreadsGivesTheSameUpdatesBitForBi
   }
 }
 
+TEST(LearnerTest, CriticShardsChangeTheUpdateOnlyInFloatRounding) {
+  // the critic ensemble in one chain, or in three shards (one member each, the cost critics
+  // too): the same updates up to float rounding, and every shard trains (a shard that did not
+  // step would leave its critics' values behind and the explained variance apart)
+  for (const double cost_limit : {-1.0, 0.1}) {
+    Trained a = TrainSome(0, 5, cost_limit);
+    LearnerConfig lc = SomeConfig(5, cost_limit);
+    ASSERT_EQ(lc.critic_shards, 1) << "one shard by default";
+    lc.critic_shards = 3;
+    Learner other(a.worker->task(), lc);
+    ASSERT_EQ(other.CriticShards(), 3);
+    for (int u = 0; u < 3; ++u) {
+      const auto [sa, sb] = UpdateBothOnTheSameData(a, other);
+      EXPECT_NEAR(sa.value_loss, sb.value_loss, 1e-4 * (1.0 + std::abs(sa.value_loss))) << "update " << u;
+      EXPECT_NEAR(sa.cost_value_loss, sb.cost_value_loss, 1e-4 * (1.0 + std::abs(sa.cost_value_loss)));
+      EXPECT_NEAR(sa.explained_variance, sb.explained_variance, 1e-3) << "update " << u;
+      EXPECT_NEAR(sa.critic_grad_norm, sb.critic_grad_norm, 1e-3 * (1.0 + sa.critic_grad_norm)) << "update " << u;
+      const auto wa = a.learner->ExportWeights().params, wb = other.ExportWeights().params;
+      ASSERT_EQ(wa.size(), wb.size());
+      double diff = 0;
+      for (size_t r = 0; r < wa.size(); ++r) {
+        ASSERT_EQ(wa[r].size(), wb[r].size());
+        for (size_t i = 0; i < wa[r].size(); ++i) diff = std::max(diff, static_cast<double>(std::abs(wa[r][i] - wb[r][i])));
+      }
+      EXPECT_LT(diff, 1e-4) << "actor weights, update " << u;
+      a.worker->LoadWeights(a.learner->ExportWeights());
+    }
+  }
+}
+
 TEST(CheckpointTest, ConstrainedLearnersRestoreCostCriticsAndTheMultiplier) {
   const fs::path dir = fs::temp_directory_path() / ("ckpt_cost_" + std::to_string(::getpid()));
   fs::remove_all(dir);
