@@ -81,24 +81,29 @@ double TrainFlop(const std::vector<Layer>& layers, double rows) {
   return f;
 }
 
-// This core's clock [MHz], measured: a chain of dependent integer adds retires one per cycle.
+// This core's clock [MHz], measured: a chain of dependent 64-bit register multiplies retires one
+// per 3 cycles (imul's latency on x86 cores since Nehalem, Intel and AMD alike). A chain of
+// immediate adds (what this measured before) read 9.2 GHz on a 2.6 GHz Xeon: newer cores retire
+// such adds faster than one per cycle.
 double MeasureClockMhz() {
   const auto run = [](uint64_t iters) {
-    uint64_t x = 0, n = iters;
+    uint64_t x = 1, one = 1, n = iters;
     const Clock::time_point t0 = Clock::now();
 #if defined(__x86_64__)
     asm volatile(
         "1:\n\t"
-        "add $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\t"
-        "add $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\t"
-        "add $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\t"
-        "add $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\t"
+        "imul %2, %0\n\timul %2, %0\n\timul %2, %0\n\timul %2, %0\n\t"
+        "imul %2, %0\n\timul %2, %0\n\timul %2, %0\n\timul %2, %0\n\t"
+        "imul %2, %0\n\timul %2, %0\n\timul %2, %0\n\timul %2, %0\n\t"
+        "imul %2, %0\n\timul %2, %0\n\timul %2, %0\n\timul %2, %0\n\t"
         "dec %1\n\tjnz 1b"
-        : "+r"(x), "+r"(n));
+        : "+r"(x), "+r"(n)
+        : "r"(one));
+    return 3.0 * 16.0 * static_cast<double>(iters) / Since(t0) / 1e6;
 #else
-    for (uint64_t i = 0; i < iters * 16; ++i) asm volatile("" : "+r"(x));
-#endif
+    for (uint64_t i = 0; i < iters * 16; ++i) asm volatile("" : "+r"(x) : "r"(one));
     return 16.0 * static_cast<double>(iters) / Since(t0) / 1e6;
+#endif
   };
   run(10'000'000);  // warm up: let the core leave its idle clock
   std::vector<double> mhz;

@@ -1,6 +1,7 @@
 #include "learner/ppo_loss.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace macmappo::learner {
@@ -44,18 +45,84 @@ torch::Tensor ValueLoss(const torch::Tensor& values, const torch::Tensor& old_va
   return ValueLossElements(values, old_values, targets, clip, clip_value, use_huber, huber_delta).mean();
 }
 
+namespace {
+
+// EnsembleValueLoss as one autograd op: the forward pass computes every element's loss and its
+// derivative in v in one loop (the same case split as ValueLossElements: the clipped and the
+// unclipped loss, the larger one's gradient, half of each on a tie, as torch::max), the backward
+// pass scales the kept derivatives; in place of some twenty elementwise ops and their backward.
+class EnsembleValueLossFn : public torch::autograd::Function<EnsembleValueLossFn> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& values,
+                               const torch::Tensor& old_values, const torch::Tensor& targets,
+                               const std::vector<int64_t>& rows, double clip, bool clip_value, bool use_huber,
+                               double huber_delta) {
+    const torch::Tensor v = values.contiguous(), o = old_values.contiguous(), t = targets.contiguous();
+    const int64_t m_count = v.size(0), b = v.size(1);
+    torch::Tensor out = torch::zeros({m_count}), grad = torch::zeros({m_count, b});
+    const float *pv = v.data_ptr<float>(), *po = o.data_ptr<float>(), *pt = t.data_ptr<float>();
+    float *pout = out.data_ptr<float>(), *pg = grad.data_ptr<float>();
+    const float c = static_cast<float>(clip), delta = static_cast<float>(huber_delta);
+    // loss of an error and its derivative in the error
+    const auto loss_of = [&](float e, float* de) {
+      if (!use_huber || std::abs(e) <= delta) {
+        *de = e;
+        return 0.5f * e * e;
+      }
+      *de = e > 0.0f ? delta : -delta;
+      return delta * (std::abs(e) - 0.5f * delta);
+    };
+    for (int64_t m = 0; m < m_count; ++m) {
+      if (rows[m] == 0) continue;
+      const float w = 1.0f / static_cast<float>(rows[m]);
+      double sum = 0.0;
+      for (int64_t k = 0; k < rows[m]; ++k) {
+        const int64_t i = m * b + k;
+        float de = 0.0f;
+        float l = loss_of(pt[i] - pv[i], &de);
+        float g = -de;  // d/dv of L(t - v)
+        if (clip_value) {
+          const float d = pv[i] - po[i];
+          const float dc = std::min(c, std::max(-c, d));
+          float dec = 0.0f;
+          const float lc = loss_of(pt[i] - (po[i] + dc), &dec);
+          const float gc = (d >= -c && d <= c) ? -dec : 0.0f;
+          g = l > lc ? g : l < lc ? gc : 0.5f * (g + gc);
+          l = std::max(l, lc);
+        }
+        sum += l;
+        pg[i] = w * g;
+      }
+      pout[m] = static_cast<float>(sum * w);
+    }
+    ctx->saved_data["grad"] = grad;
+    return out;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const torch::Tensor g = ctx->saved_data["grad"].toTensor();
+    return {g * grads[0].unsqueeze(1), torch::Tensor(), torch::Tensor(), torch::Tensor(), torch::Tensor(),
+            torch::Tensor(), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+}  // namespace
+
 torch::Tensor EnsembleValueLoss(const torch::Tensor& values, const torch::Tensor& old_values,
                                 const torch::Tensor& targets, const std::vector<int64_t>& rows, double clip,
                                 bool clip_value, bool use_huber, double huber_delta) {
+  const bool fits = values.dim() == 2 && values.scalar_type() == torch::kFloat32 &&
+                    old_values.sizes() == values.sizes() && targets.sizes() == values.sizes() &&
+                    old_values.scalar_type() == torch::kFloat32 && targets.scalar_type() == torch::kFloat32;
+  if (!fits) throw std::invalid_argument("EnsembleValueLoss: values, old values and targets must be float [M, B] alike");
   const int64_t m_count = values.size(0), b = values.size(1);
   if (static_cast<int64_t>(rows.size()) != m_count) throw std::invalid_argument("EnsembleValueLoss: one row count per member");
-  torch::Tensor weight = torch::zeros({m_count, b});
-  float* w = weight.data_ptr<float>();
-  for (int64_t m = 0; m < m_count; ++m) {
-    if (rows[m] < 0 || rows[m] > b) throw std::invalid_argument("EnsembleValueLoss: a member's rows exceed the batch");
-    std::fill(w + m * b, w + m * b + rows[m], rows[m] > 0 ? 1.0f / static_cast<float>(rows[m]) : 0.0f);
+  for (int64_t r : rows) {
+    if (r < 0 || r > b) throw std::invalid_argument("EnsembleValueLoss: a member's rows exceed the batch");
   }
-  return (ValueLossElements(values, old_values, targets, clip, clip_value, use_huber, huber_delta) * weight).sum(1);
+  return EnsembleValueLossFn::apply(values, old_values.detach(), targets.detach(), rows, clip, clip_value, use_huber,
+                                    huber_delta);
 }
 
 }  // namespace macmappo::learner

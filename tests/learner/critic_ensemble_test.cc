@@ -134,6 +134,39 @@ TEST(CriticEnsembleTest, MinibatchStepsLeaveTheLossesAndWeightsOfSeparateCritics
   EXPECT_EQ(flat.steps(), (std::vector<int64_t>{5, 4, 5})) << "member 1 skipped a step";
 }
 
+TEST(CriticEnsembleTest, TheFusedValueLossGivesTheLossAndGradientOfTheElementwiseOps) {
+  // every case of the value loss: clipping on and off, Huber on (errors both sides of delta) and
+  // off; members with different rows, one without; against ValueLossElements' mean per member
+  torch::manual_seed(21);
+  const int64_t b = 9;
+  const std::vector<int64_t> rows = {9, 4, 0};
+  const torch::Tensor v0 = torch::randn({3, b}), old = v0 + 0.5 * torch::randn({3, b}),
+                      target = v0 + 3.0 * torch::randn({3, b});
+  for (const bool clip_value : {true, false}) {
+    for (const bool huber : {true, false}) {
+      torch::Tensor v = v0.clone().requires_grad_(true);
+      const torch::Tensor fused = EnsembleValueLoss(v, old, target, rows, 0.2, clip_value, huber, 1.5);
+      (fused * torch::tensor({1.0f, 2.0f, 3.0f})).sum().backward();
+      for (int m = 0; m < 3; ++m) {
+        torch::Tensor vr = v0[m].narrow(0, 0, rows[m]).clone().requires_grad_(true);
+        if (rows[m] == 0) {
+          EXPECT_EQ(fused[m].item<double>(), 0.0);
+          EXPECT_EQ(v.grad()[m].abs().sum().item<double>(), 0.0);
+          continue;
+        }
+        const torch::Tensor l = ValueLoss(vr, old[m].narrow(0, 0, rows[m]), target[m].narrow(0, 0, rows[m]), 0.2,
+                                          clip_value, huber, 1.5);
+        (l * static_cast<double>(m + 1)).backward();
+        EXPECT_NEAR(fused[m].item<double>(), l.item<double>(), 1e-5 * (1.0 + l.item<double>()))
+            << "member " << m << " clip " << clip_value << " huber " << huber;
+        EXPECT_LT((v.grad()[m].narrow(0, 0, rows[m]) - vr.grad()).abs().max().item<double>(), 1e-6)
+            << "member " << m << " clip " << clip_value << " huber " << huber;
+        EXPECT_EQ(v.grad()[m].narrow(0, rows[m], b - rows[m]).abs().sum().item<double>(), 0.0) << "padding";
+      }
+    }
+  }
+}
+
 TEST(CriticEnsembleTest, FlatAdamRefusesParametersThatAreNotStackedOverItsMembers) {
   torch::nn::Linear l(4, 3);
   torch::optim::Adam opt(l->parameters(), torch::optim::AdamOptions(1e-3));
