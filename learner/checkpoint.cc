@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 
@@ -95,6 +96,26 @@ json ReadStateJson(const std::string& dir) {
 
 }  // namespace
 
+namespace {
+
+// Ensemble member m as the separate critic and optimizer a checkpoint holds: "critic<c>" and
+// "critic_opt<c>" for value critic c, "cost_critic<c>" and "cost_critic_opt<c>" for cost critic c.
+struct SeparateCritic {
+  SeparateCritic(common::CriticEnsemble& critics, int n_critics, int m, const PpoConfig& ppo)
+      : critic(critics->Member(m)),
+        opt(std::make_unique<torch::optim::Adam>(critic->parameters(),
+                                                 torch::optim::AdamOptions(ppo.critic_lr).eps(ppo.adam_eps))) {
+    const std::string kind = m < n_critics ? "critic" : "cost_critic", c = std::to_string(m % n_critics);
+    name = kind + c;
+    opt_name = kind + "_opt" + c;
+  }
+  common::Critic critic;
+  std::unique_ptr<torch::optim::Adam> opt;
+  std::string name, opt_name;
+};
+
+}  // namespace
+
 void SetCheckpointRunConfig(Learner& learner, const common::KeyValues& run_config) {
   RunConfigs()[&learner] = run_config;
 }
@@ -114,20 +135,14 @@ void Learner::SaveTo(const std::string& dir) {
     ar.write("actor_opt" + std::to_string(r), o);
   }
   // the critic ensemble as separate critics and optimizers (the format from before it)
-  const auto critic_adam = [&](common::Critic& c) {
-    return std::make_unique<torch::optim::Adam>(
-        c->parameters(), torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps));
-  };
   for (int m = 0; m < impl_->critics->members(); ++m) {
-    const std::string kind = m < impl_->n_critics ? "critic" : "cost_critic", c_str = std::to_string(m % impl_->n_critics);
-    common::Critic c = impl_->critics->Member(m);
-    const auto opt = critic_adam(c);
-    impl_->critic_flat->ExportMember(m, *opt);
+    SeparateCritic sep(impl_->critics, impl_->n_critics, m, config_.ppo);
+    impl_->critic_flat->ExportMember(m, *sep.opt);
     torch::serialize::OutputArchive a, o;
-    c->save(a);
-    opt->save(o);
-    ar.write(kind + c_str, a);
-    ar.write(kind + "_opt" + c_str, o);
+    sep.critic->save(a);
+    sep.opt->save(o);
+    ar.write(sep.name, a);
+    ar.write(sep.opt_name, o);
   }
   ar.write("shuffle_rng", impl_->shuffle_gen.get_state());
   ar.save_to((d / "model.pt").string());
@@ -182,20 +197,14 @@ void Learner::LoadFrom(const std::string& dir) {
     policy_->actor(r)->load(a);
     impl_->actor_opts[r]->load(o);
   }
-  const auto critic_adam = [&](common::Critic& c) {
-    return std::make_unique<torch::optim::Adam>(
-        c->parameters(), torch::optim::AdamOptions(config_.ppo.critic_lr).eps(config_.ppo.adam_eps));
-  };
   for (int m = 0; m < impl_->critics->members(); ++m) {
-    const std::string kind = m < impl_->n_critics ? "critic" : "cost_critic", c_str = std::to_string(m % impl_->n_critics);
-    common::Critic c = impl_->critics->Member(m);
-    const auto opt = critic_adam(c);
+    SeparateCritic sep(impl_->critics, impl_->n_critics, m, config_.ppo);
     torch::serialize::InputArchive a, o;
-    ar.read(kind + c_str, a);
-    ar.read(kind + "_opt" + c_str, o);
-    c->load(a);
-    opt->load(o);
-    impl_->critic_flat->ImportMember(m, *opt);
+    ar.read(sep.name, a);
+    ar.read(sep.opt_name, o);
+    sep.critic->load(a);
+    sep.opt->load(o);
+    impl_->critic_flat->ImportMember(m, *sep.opt);
   }
   // Module::load replaced the parameters' storage and Adam::load the moments: back into the
   // flat buffers the update steps through

@@ -12,6 +12,7 @@
 #include "learner/flat_adam.h"
 #include "learner/learner.h"
 #include "learner/ppo_loss.h"
+#include "tests/learner/hand_made_task.h"
 
 namespace macmappo::learner {
 namespace {
@@ -176,20 +177,7 @@ TEST(CriticEnsembleTest, FlatAdamRefusesParametersThatAreNotStackedOverItsMember
 TEST(CriticEnsembleTest, CheckpointsHoldSeparateCriticsAndOptimizers) {
   // a checkpoint keeps the format of separate critics: "critic<c>" is a Critic module with the
   // learner's critic c, "critic_opt<c>" its Adam; and a learner loads it back
-  common::TaskSpec task;
-  task.scenario = "hand_made";
-  task.mode = "macro";
-  task.state_dim = 4;
-  for (int i = 0; i < 2; ++i) {
-    common::AgentTaskSpec a;
-    a.name = "agent_" + std::to_string(i);
-    a.team = "good";
-    a.role = "agent";
-    a.obs_dim = 2;
-    a.obs_offset = 2 * i;
-    a.heads = {{common::HeadKind::kGaussian, 2, "waypoint"}};
-    task.agents.push_back(a);
-  }
+  const common::TaskSpec task = TwoAgentTask();
   LearnerConfig lc;
   lc.ppo.cost_limit = 0.5;  // cost critics too
   lc.seed = 4;

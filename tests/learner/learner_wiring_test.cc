@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "learner/learner.h"
+#include "tests/learner/hand_made_task.h"
 
 namespace macmappo::learner {
 namespace {
@@ -17,25 +18,8 @@ constexpr double kTol = 1e-9;     // doubles of order 1 after a few roundings
 constexpr double kValueTol = 1e-6;
 constexpr double kGamma = 0.9, kLambda = 0.5;
 
-// Two agents of one role: 2-float observations, a 4-float state (agent 0's block then agent 1's),
-// one 2-d Gaussian waypoint head.
-common::TaskSpec TwoAgents() {
-  common::TaskSpec t;
-  t.scenario = "hand_made";
-  t.mode = "macro";
-  t.state_dim = 4;
-  for (int i = 0; i < 2; ++i) {
-    common::AgentTaskSpec a;
-    a.name = "agent_" + std::to_string(i);
-    a.team = "good";
-    a.role = "agent";
-    a.obs_dim = 2;
-    a.obs_offset = 2 * i;
-    a.heads = {{common::HeadKind::kGaussian, 2, "waypoint"}};
-    t.agents.push_back(a);
-  }
-  return t;
-}
+// Two agents of one role (hand_made_task.h).
+common::TaskSpec TwoAgents() { return TwoAgentTask(); }
 
 // The state at primitive step t of the hand-made episode: distinct for every t.
 std::vector<float> StateAt(int t) {
