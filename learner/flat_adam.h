@@ -43,7 +43,9 @@ class FlatAdam {
   // One Adam step of the members lo + j with active[j] set; the others keep their parameters,
   // moments and step counts (a separate optimizer that did not step).
   void StepMembers(const std::vector<char>& active, int lo = 0);
-  // The members' gradients (one contiguous range) and their weight slots in grad_with_weight.
+  // The members' gradients (one contiguous range) and their weight slots (the gradient buffer
+  // has one slot per member more at its end: a learner group all-reduces a member range's
+  // gradients and weights, its rows, together; learner.cc).
   torch::Tensor MemberGrads(int lo, int n) { return grad_.narrow(0, lo * member_size_, n * member_size_); }
   torch::Tensor MemberWeights(int lo, int n) { return grad_all_.narrow(0, members_ * member_size_ + lo, n); }
 
@@ -51,15 +53,10 @@ class FlatAdam {
   // state was loaded: copies both into the flat buffers and re-points them.
   void Relink();
 
-  // The gradient buffer with one slot per member more at its end, for a learner group's weighted
-  // average: [gradients..., weight per member] all-reduced as one tensor (learner.cc).
-  torch::Tensor& grad_with_weight() { return grad_all_; }
-  torch::Tensor& grad() { return grad_; }
   // The flat parameters and both moments (a group's rank 0 broadcasts them), and the step counts
   // (one per member).
   std::vector<torch::Tensor*> state_buffers() { return {&param_, &exp_avg_, &exp_avg_sq_}; }
   int members() const { return members_; }
-  int64_t member_size() const { return member_size_; }
   std::vector<int64_t> steps() const { return steps_; }
   void set_steps(const std::vector<int64_t>& steps);
 
@@ -92,7 +89,7 @@ class FlatAdam {
   std::vector<torch::Tensor> params_;
   std::vector<int64_t> offsets_;  // params_[k]'s member slices: m * member_size_ + [offsets_[k], offsets_[k + 1])
   std::vector<torch::optim::AdamParamState*> states_;  // params_[k]'s state in opt_ (set by Link)
-  torch::Tensor param_, grad_all_, grad_, exp_avg_, exp_avg_sq_;  // grad_: grad_all_ but its last slots
+  torch::Tensor param_, grad_all_, grad_, exp_avg_, exp_avg_sq_;  // grad_: grad_all_ but its weight slots
 };
 
 }  // namespace macmappo::learner

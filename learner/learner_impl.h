@@ -23,7 +23,8 @@ struct Learner::Impl {
   std::unique_ptr<FlatAdam> critic_flat;
   std::vector<std::unique_ptr<torch::optim::Adam>> actor_opts;    // one per role
   // each optimizer's parameters, gradients and moments in flat buffers (flat_adam.h); the
-  // update steps through these, checkpoints save and load the optimizers above
+  // update steps through these; checkpoints save and load actor_opts, and the ensemble member by
+  // member as separate critics and optimizers (checkpoint.cc)
   std::vector<std::unique_ptr<FlatAdam>> actor_flat;
   at::Generator shuffle_gen;                                      // minibatch permutations
 

@@ -2,9 +2,7 @@
 
 #include <ATen/record_function.h>
 
-#include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <stdexcept>
 #include <string>
 
