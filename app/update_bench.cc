@@ -190,7 +190,9 @@ std::string OpKind(const std::string& name, const std::string& backward_node, co
       {"aten::tanh", "activation"}, {"aten::tanh_backward", "activation"}, {"aten::relu", "activation"},
       {"aten::threshold_backward", "activation"},
       // the fused activation + LayerNorm (common/nets/act_norm.h), forward and backward
-      {"macmappo::act_layer_norm", "act_layer_norm"}, {"macmappo::act_layer_norm_backward", "act_layer_norm"}};
+      {"macmappo::act_layer_norm", "act_layer_norm"}, {"macmappo::act_layer_norm_backward", "act_layer_norm"},
+      // a Linear layer fused with them (DenseActLayerNorm: libxsmm products in row blocks)
+      {"macmappo::dense_act_layer_norm", "dense_layer"}, {"macmappo::dense_act_layer_norm_backward", "dense_layer"}};
   if (scope == "macmappo::optimizer") return "optimizer";
   if (const auto it = by_name.find(name); it != by_name.end()) return it->second;
   if (!backward_node.empty()) {

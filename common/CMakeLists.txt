@@ -44,6 +44,12 @@ macmappo_add_library(common_nets
   nets/networks.cc
   nets/policy_bank.cc
 )
-target_link_libraries(macmappo_common_nets PUBLIC macmappo::common_policy ${TORCH_LIBRARIES})
+# libxsmm (Debian's static build): JIT small-matrix kernels for the fused dense layers; its
+# fallback for large products is the system BLAS's sgemm_
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XSMM REQUIRED IMPORTED_TARGET libxsmm)
+find_library(MACMAPPO_BLAS blas REQUIRED)
+target_link_libraries(macmappo_common_nets PUBLIC macmappo::common_policy ${TORCH_LIBRARIES}
+                      PRIVATE PkgConfig::XSMM ${MACMAPPO_BLAS})
 # the fused activation + LayerNorm's row loops: `omp simd` vectorizes their sums (no OpenMP runtime)
 set_source_files_properties(nets/act_norm.cc PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")

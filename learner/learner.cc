@@ -931,15 +931,15 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
     task.ran = true;
     const torch::Tensor idx = a_perm[epoch][r].slice(0, lo, hi);
     Clock::time_point t0 = Clock::now();
-    const common::ActionEval ev = policy_->actor(r)->Evaluate(a_in[r].index_select(0, idx), a_act[r].index_select(0, idx));
+    common::Actor& actor = policy_->actor(r);
+    const auto [outputs, log_std] = actor->HeadOutputs(a_in[r].index_select(0, idx));
     const torch::Tensor old_logp = a_logp[r].index_select(0, idx), adv = a_adv[r].index_select(0, idx);
-    PolicyLossTerms pl;
-    torch::Tensor entropy, loss;
+    ActorLossTerms pl;
     {
       RECORD_USER_SCOPE(kLossScope);
-      pl = PolicyLoss(ev.log_prob, old_logp, adv, ppo.clip);
-      entropy = ev.entropy.mean();
-      loss = pl.loss - entropy_coef * entropy;
+      // the heads' log-probabilities, entropies, the surrogate and the bonus in one op
+      pl = ActorLoss(actor->heads, outputs, log_std, a_act[r].index_select(0, idx), old_logp, adv, ppo.clip,
+                     entropy_coef);
     }
     ts.forward_s += Since(t0);
     t0 = Clock::now();
@@ -947,7 +947,7 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       RECORD_USER_SCOPE(kOptimizerScope);
       opt.ZeroGrad();
     }
-    loss.backward();
+    pl.loss.backward();
     ts.backward_s += Since(t0);
     if (group_ == nullptr) {  // a group steps in the step's bucket
       t0 = Clock::now();
@@ -956,10 +956,10 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
       opt.Step();
       ts.optimizer_s += Since(t0);
     }
-    task.loss = pl.loss.item<double>();
-    task.entropy = entropy.item<double>();
-    task.approx_kl = pl.approx_kl.item<double>();
-    task.clip_fraction = pl.clip_fraction.item<double>();
+    task.loss = pl.policy_loss;
+    task.entropy = pl.entropy;
+    task.approx_kl = pl.approx_kl;
+    task.clip_fraction = pl.clip_fraction;
   };
 
   double sum_pl = 0, sum_vl = 0, sum_cvl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;

@@ -6,6 +6,8 @@
 
 #include <vector>
 
+#include "common/task_spec.h"
+
 namespace macmappo::learner {
 
 // Clipped surrogate policy loss and its diagnostics. Inputs are [B].
@@ -39,5 +41,21 @@ torch::Tensor ValueLoss(const torch::Tensor& values, const torch::Tensor& old_va
 torch::Tensor EnsembleValueLoss(const torch::Tensor& values, const torch::Tensor& old_values,
                                 const torch::Tensor& targets, const std::vector<int64_t>& rows, double clip,
                                 bool clip_value, bool use_huber, double huber_delta);
+
+// PPO's actor loss from the action heads' outputs, as one autograd op: the product distribution's
+// log-probability of the taken actions, its entropy, the clipped surrogate and the entropy bonus
+// (loss = PolicyLoss - entropy_coef * mean entropy; the same terms as common::ActorImpl::Evaluate
+// then PolicyLoss). `outputs` [B, D]: the heads' outputs side by side (a Gaussian head's means, a
+// Categorical head's logits); `log_std` [S]: the Gaussian heads' log-stds side by side ([0]
+// without one); `actions` [B, A] as ActorImpl stores them; old_log_prob, advantages [B].
+// Differentiable in outputs and log_std. Gradients as LibTorch's ops give them, ties of the
+// surrogate's min included (half to each side).
+struct ActorLossTerms {
+  torch::Tensor loss;  // scalar
+  double policy_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+};
+ActorLossTerms ActorLoss(const std::vector<common::ActionHead>& heads, const torch::Tensor& outputs,
+                         const torch::Tensor& log_std, const torch::Tensor& actions, const torch::Tensor& old_log_prob,
+                         const torch::Tensor& advantages, double clip, double entropy_coef);
 
 }  // namespace macmappo::learner

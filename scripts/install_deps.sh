@@ -15,7 +15,7 @@ BUILD=(
   libzmq3-dev cppzmq-dev libsodium-dev
   libprotobuf-dev protobuf-compiler
   libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
-  libcli11-dev nlohmann-json3-dev libgloo-dev
+  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev
 )
 
 PACKAGES=(
@@ -28,7 +28,7 @@ PACKAGES=(
   libzmq3-dev cppzmq-dev libsodium-dev
   libprotobuf-dev protobuf-compiler
   libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
-  libcli11-dev nlohmann-json3-dev libgloo-dev
+  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev
   # deployment checks, plots, namespaces for the multi-host test
   docker-compose gnuplot-nox iproute2
   # the HTML replay test opens the replay in a real headless browser

@@ -1,10 +1,14 @@
 #include "common/nets/act_norm.h"
 
 #include <ATen/record_function.h>
+#include <libxsmm.h>
 
+#include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace macmappo::common {
 namespace {
@@ -166,6 +170,132 @@ class ActLayerNormFn : public torch::autograd::Function<ActLayerNormFn> {
   }
 };
 
+// ---- Linear, then activation + LayerNorm, in cache-sized row blocks (DenseActLayerNorm) ----
+
+constexpr int64_t kBlock = 64;  // rows per block: the block's z and gradient (64 x 64 floats) stay in L1
+
+// libxsmm's JIT kernels (column-major C = A B, alpha 1) for one layer's three products on a block
+// of n rows; any of them null where libxsmm cannot generate code for this CPU.
+struct BlockKernels {
+  libxsmm_smmfunction z = nullptr;   // z^T [O x n] = W^T-stored [O x K] . x^T [K x n]
+  libxsmm_smmfunction gx = nullptr;  // gx^T [K x n] = W-stored [K x O] . gz^T [O x n]
+  libxsmm_smmfunction gw = nullptr;  // gWt [O x K] += gz^T [O x n] . (x^T [K x n])^T
+};
+
+void InitXsmm() {
+  static std::once_flag once;
+  std::call_once(once, [] { libxsmm_init(); });
+}
+
+BlockKernels KernelsFor(int64_t o, int64_t k, int64_t n) {
+  InitXsmm();
+  BlockKernels ks;
+  const float one = 1.0f, zero = 0.0f;
+  const int plain = LIBXSMM_GEMM_FLAG_NONE, trans_b = LIBXSMM_GEMM_FLAG_TRANS_B;
+  const libxsmm_blasint O = o, K = k, N = n;
+  ks.z = libxsmm_smmdispatch(O, N, K, &O, &K, &O, &one, &zero, &plain, nullptr);
+  ks.gx = libxsmm_smmdispatch(K, N, O, &K, &O, &K, &one, &zero, &plain, nullptr);
+  ks.gw = libxsmm_smmdispatch(O, K, N, &O, &K, &O, &one, &one, &trans_b, nullptr);
+  return ks;
+}
+
+bool Complete(const BlockKernels& k) { return k.z != nullptr && k.gx != nullptr && k.gw != nullptr; }
+
+// The layer's shapes: x [G, R, K] (or [R, K] with G = 1), weight [G, O, K], bias, w, b [G, O].
+struct DenseShape {
+  int64_t groups, rows, in, out;
+};
+
+class DenseActLayerNormFn : public torch::autograd::Function<DenseActLayerNormFn> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_in,
+                               const torch::Tensor& weight_in, const torch::Tensor& bias_in, const torch::Tensor& w_in,
+                               const torch::Tensor& b_in, int64_t act_code) {
+    RECORD_FUNCTION("macmappo::dense_act_layer_norm", std::vector<c10::IValue>());  // `bench update`'s op kinds
+    const NormAct act = static_cast<NormAct>(act_code);
+    const torch::Tensor x = x_in.contiguous(), weight = weight_in.contiguous(), bias = bias_in.contiguous();
+    const torch::Tensor w = w_in.contiguous(), b = b_in.contiguous();
+    const DenseShape s{weight.dim() == 3 ? weight.size(0) : 1, x.size(-2), x.size(-1), weight.size(-2)};
+    // W^T per group, [G, K, O]: the forward kernel's A operand
+    const torch::Tensor wt = weight.transpose(-1, -2).contiguous();
+    std::vector<int64_t> shape = x.sizes().vec();
+    shape.back() = s.out;
+    torch::Tensor y = torch::empty(shape), a = torch::empty(shape);
+    torch::Tensor mean = torch::empty({s.groups * s.rows}), rstd = torch::empty({s.groups * s.rows});
+    const BlockKernels full = KernelsFor(s.out, s.in, kBlock);
+    const BlockKernels tail = s.rows % kBlock != 0 ? KernelsFor(s.out, s.in, s.rows % kBlock) : BlockKernels{};
+    std::vector<float> z(static_cast<size_t>(kBlock * s.out));
+    const float *px = x.data_ptr<float>(), *pwt = wt.data_ptr<float>(), *pbias = bias.data_ptr<float>();
+    const float *pw = w.data_ptr<float>(), *pb = b.data_ptr<float>();
+    float *py = y.data_ptr<float>(), *pa = a.data_ptr<float>(), *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
+    for (int64_t g = 0; g < s.groups; ++g) {
+      for (int64_t r0 = 0; r0 < s.rows; r0 += kBlock) {
+        const int64_t n = std::min(kBlock, s.rows - r0), row = g * s.rows + r0;
+        (n == kBlock ? full : tail).z(pwt + g * s.in * s.out, px + row * s.in, z.data());
+        const float* bg = pbias + g * s.out;
+        for (int64_t r = 0; r < n; ++r) {
+          float* zr = z.data() + r * s.out;
+#pragma omp simd
+          for (int64_t j = 0; j < s.out; ++j) zr[j] += bg[j];
+        }
+        ForwardRows(z.data(), pw + g * s.out, pb + g * s.out, n, n, s.out, act, py + row * s.out, pa + row * s.out,
+                    pm + row, pr + row);
+      }
+    }
+    ctx->saved_data["x"] = x;
+    ctx->saved_data["weight"] = weight;
+    ctx->saved_data["w"] = w;
+    ctx->saved_data["a"] = a;
+    ctx->saved_data["mean"] = mean;
+    ctx->saved_data["rstd"] = rstd;
+    ctx->saved_data["act"] = act_code;
+    ctx->saved_data["x_grad"] = x_in.requires_grad();
+    return y;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    RECORD_FUNCTION("macmappo::dense_act_layer_norm_backward", std::vector<c10::IValue>());
+    const NormAct act = static_cast<NormAct>(ctx->saved_data["act"].toInt());
+    const torch::Tensor x = ctx->saved_data["x"].toTensor(), weight = ctx->saved_data["weight"].toTensor();
+    const torch::Tensor w = ctx->saved_data["w"].toTensor(), a = ctx->saved_data["a"].toTensor();
+    const torch::Tensor mean = ctx->saved_data["mean"].toTensor(), rstd = ctx->saved_data["rstd"].toTensor();
+    const bool x_grad = ctx->saved_data["x_grad"].toBool();
+    const torch::Tensor gy = grads[0].contiguous();
+    const DenseShape s{weight.dim() == 3 ? weight.size(0) : 1, x.size(-2), x.size(-1), weight.size(-2)};
+    // the weight's gradient accumulates transposed ([G, K, O], the kernel's C), then turns
+    torch::Tensor gwt = torch::zeros({s.groups, s.in, s.out}), gbias = torch::zeros({s.groups, s.out});
+    torch::Tensor gw = torch::zeros_like(w), gb = torch::zeros_like(w);
+    torch::Tensor gx = x_grad ? torch::empty_like(x) : torch::Tensor();
+    const BlockKernels full = KernelsFor(s.out, s.in, kBlock);
+    const BlockKernels tail = s.rows % kBlock != 0 ? KernelsFor(s.out, s.in, s.rows % kBlock) : BlockKernels{};
+    std::vector<float> gz(static_cast<size_t>(kBlock * s.out));
+    const float *px = x.data_ptr<float>(), *pweight = weight.data_ptr<float>(), *pw = w.data_ptr<float>();
+    const float *pa = a.data_ptr<float>(), *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
+    const float* pgy = gy.data_ptr<float>();
+    float *pgwt = gwt.data_ptr<float>(), *pgbias = gbias.data_ptr<float>(), *pgw = gw.data_ptr<float>();
+    float *pgb = gb.data_ptr<float>(), *pgx = x_grad ? gx.data_ptr<float>() : nullptr;
+    for (int64_t g = 0; g < s.groups; ++g) {
+      float* gbg = pgbias + g * s.out;
+      for (int64_t r0 = 0; r0 < s.rows; r0 += kBlock) {
+        const int64_t n = std::min(kBlock, s.rows - r0), row = g * s.rows + r0;
+        const BlockKernels& k = n == kBlock ? full : tail;
+        BackwardRows(pgy + row * s.out, pa + row * s.out, pm + row, pr + row, pw + g * s.out, n, n, s.out, act,
+                     gz.data(), pgw + g * s.out, pgb + g * s.out);
+        for (int64_t r = 0; r < n; ++r) {
+          const float* gzr = gz.data() + r * s.out;
+#pragma omp simd
+          for (int64_t j = 0; j < s.out; ++j) gbg[j] += gzr[j];
+        }
+        k.gw(gz.data(), px + row * s.in, pgwt + g * s.in * s.out);
+        if (x_grad) k.gx(pweight + g * s.out * s.in, gz.data(), pgx + row * s.in);
+      }
+    }
+    const torch::Tensor gweight = gwt.transpose(-1, -2).contiguous().view(weight.sizes());
+    return {gx, gweight, gbias.view(weight.sizes().slice(0, weight.dim() - 1)), gw, gb, torch::Tensor()};
+  }
+};
+
 }  // namespace
 
 torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const torch::Tensor& b, NormAct act) {
@@ -178,6 +308,33 @@ torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const
                                 c10::str(b.sizes()) + " (float32; w, b [H] or [G, H]; G divides z's rows)");
   }
   return ActLayerNormFn::apply(z, w, b, static_cast<int64_t>(act));
+}
+
+
+torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                                const torch::Tensor& w, const torch::Tensor& b, NormAct act) {
+  const bool grouped = weight.dim() == 3;
+  const bool shapes = x.scalar_type() == torch::kFloat32 && weight.scalar_type() == torch::kFloat32 &&
+                      (weight.dim() == 2 || grouped) && x.dim() == weight.dim() &&
+                      (!grouped || x.size(0) == weight.size(0)) && x.size(-1) == weight.size(-1) &&
+                      bias.sizes() == weight.sizes().slice(0, weight.dim() - 1) && w.sizes() == bias.sizes() &&
+                      b.sizes() == bias.sizes() && x.device().is_cpu();
+  if (!shapes) {
+    throw std::invalid_argument("DenseActLayerNorm: x " + c10::str(x.sizes()) + " with weight " +
+                                c10::str(weight.sizes()) + ", bias " + c10::str(bias.sizes()) + ", w " +
+                                c10::str(w.sizes()) + ", b " + c10::str(b.sizes()) +
+                                " (float32 on the CPU; x [R, K] with weight [O, K], or x [G, R, K] with weight "
+                                "[G, O, K]; bias, w, b [O] or [G, O])");
+  }
+  const int64_t rows = x.size(-2);
+  if (rows == 0 || !Complete(KernelsFor(weight.size(-2), weight.size(-1), kBlock)) ||
+      (rows % kBlock != 0 && !Complete(KernelsFor(weight.size(-2), weight.size(-1), rows % kBlock)))) {
+    // no JIT code for this CPU (or nothing to compute): LibTorch's product, then the fused op
+    const torch::Tensor z = grouped ? torch::baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+                                    : torch::addmm(bias, x, weight.t());
+    return ActLayerNorm(z, w, b, act);
+  }
+  return DenseActLayerNormFn::apply(x, weight, bias, w, b, static_cast<int64_t>(act));
 }
 
 }  // namespace macmappo::common

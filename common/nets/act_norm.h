@@ -15,4 +15,13 @@ enum class NormAct { kNone, kTanh, kRelu };
 // Differentiable in z, w and b; z float32, any leading shape whose row count is a multiple of G.
 torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const torch::Tensor& b, NormAct act);
 
+// A Linear layer, then ActLayerNorm, as one autograd op: y = LN(act(x weight^T + bias)) * w + b.
+// x [R, K] with weight [O, K], bias, w, b [O]; or G groups (a critic ensemble's members), x
+// [G, R, K] with weight [G, O, K], bias, w, b [G, O]. The rows go through in blocks of 64: each
+// block's product (libxsmm's JIT small-matrix kernels), bias, activation and LayerNorm run while
+// the block is in L1, and so does the backward pass (the weight's gradient accumulates block by
+// block). Where libxsmm has no kernel for the CPU it is LibTorch's product and ActLayerNorm.
+torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                                const torch::Tensor& w, const torch::Tensor& b, NormAct act);
+
 }  // namespace macmappo::common

@@ -46,12 +46,13 @@ MlpTrunkImpl::MlpTrunkImpl(int in_dim, const MlpConfig& config)
 }
 
 torch::Tensor MlpTrunkImpl::forward(torch::Tensor x) {
-  // each activation and the LayerNorm after it in one fused op (act_norm.h)
+  // each Linear, activation and the LayerNorm after them in one fused op (act_norm.h)
   if (use_feature_norm) x = ActLayerNorm(x, feature_norm->weight, feature_norm->bias, NormAct::kNone);
   for (size_t i = 0; i < linears->size(); ++i) {
-    x = linears[i]->as<torch::nn::Linear>()->forward(x);
+    const auto& linear = linears[i]->as<torch::nn::Linear>();
     const auto& norm = norms[i]->as<torch::nn::LayerNorm>();
-    x = ActLayerNorm(x, norm->weight, norm->bias, relu ? NormAct::kRelu : NormAct::kTanh);
+    x = DenseActLayerNorm(x, linear->weight, linear->bias, norm->weight, norm->bias,
+                          relu ? NormAct::kRelu : NormAct::kTanh);
   }
   return x;
 }
@@ -135,6 +136,18 @@ ActionEval ActorImpl::Evaluate(const torch::Tensor& obs, const torch::Tensor& ac
   return {log_prob, entropy};
 }
 
+std::pair<torch::Tensor, torch::Tensor> ActorImpl::HeadOutputs(const torch::Tensor& obs) {
+  const torch::Tensor f = trunk->forward(obs);
+  std::vector<torch::Tensor> outs, stds;
+  for (size_t k = 0; k < heads.size(); ++k) {
+    outs.push_back(outputs[k]->as<torch::nn::Linear>()->forward(f));
+    if (heads[k].kind == HeadKind::kGaussian) stds.push_back(log_stds[k]);
+  }
+  torch::Tensor out = outs.size() == 1 ? outs.front() : torch::cat(outs, 1);
+  torch::Tensor log_std = stds.empty() ? torch::zeros({0}) : stds.size() == 1 ? stds.front() : torch::cat(stds);
+  return {out, log_std};
+}
+
 CriticImpl::CriticImpl(int in_dim, const MlpConfig& config) {
   trunk = register_module("trunk", MlpTrunk(in_dim, config));
   value = register_module("value", torch::nn::Linear(config.hidden, 1));
@@ -193,8 +206,8 @@ torch::Tensor CriticEnsembleImpl::Run(const torch::Tensor& x_in, const std::vect
   // each member's rows are one group of the fused activation + LayerNorm (its own affine)
   if (config_.feature_norm) x = ActLayerNorm(x, params[0], params[1], NormAct::kNone);
   for (int i = 0; i < config_.layers; ++i) {
-    x = torch::baddbmm(params[lin + 2 * i + 1].unsqueeze(1), x, params[lin + 2 * i].transpose(1, 2));
-    x = ActLayerNorm(x, params[norms + 2 * i], params[norms + 2 * i + 1], act);
+    x = DenseActLayerNorm(x, params[lin + 2 * i], params[lin + 2 * i + 1], params[norms + 2 * i],
+                          params[norms + 2 * i + 1], act);
   }
   const size_t v = norms + 2 * static_cast<size_t>(config_.layers);
   return torch::baddbmm(params[v + 1].unsqueeze(1), x, params[v].transpose(1, 2)).squeeze(-1);

@@ -49,6 +49,10 @@ struct ActorImpl : torch::nn::Module {
                                               c10::optional<at::Generator> gen);
   // obs [B, in_dim], actions [B, action_dim] -> log_prob and entropy of the product distribution.
   ActionEval Evaluate(const torch::Tensor& obs, const torch::Tensor& actions);
+  // The heads' raw outputs for obs [B, in_dim], side by side [B, D] (Gaussian means, Categorical
+  // logits, in head order), and the Gaussian heads' log-stds side by side [S] ([0] without one):
+  // what a fused loss (learner/ppo_loss.h ActorLoss) takes in place of Evaluate.
+  std::pair<torch::Tensor, torch::Tensor> HeadOutputs(const torch::Tensor& obs);
 
   std::vector<ActionHead> heads;
   int action_dim = 0;

@@ -1,5 +1,6 @@
 // The fused activation + LayerNorm (common/nets/act_norm.h) against LibTorch's own ops: values
-// and the gradients of z, w and b, for every activation, one affine group or several.
+// and the gradients of z, w and b, for every activation, one affine group or several; and the
+// dense layer fused with them (DenseActLayerNorm) against a Linear layer and those ops.
 #include "common/nets/act_norm.h"
 
 #include <gtest/gtest.h>
@@ -51,6 +52,81 @@ INSTANTIATE_TEST_SUITE_P(Acts, ActLayerNormTest,
                            const char* a = i.param.act == NormAct::kNone ? "none" : i.param.act == NormAct::kTanh ? "tanh" : "relu";
                            return std::string(a) + "_" + std::to_string(i.param.groups) + "_groups";
                          });
+
+struct DenseCase {
+  NormAct act;
+  int groups;
+  int64_t rows;  // whole 64-row blocks, a tail block, fewer rows than one block
+  int64_t in;
+  bool x_grad;
+};
+
+class DenseActLayerNormTest : public ::testing::TestWithParam<DenseCase> {};
+
+TEST_P(DenseActLayerNormTest, ValuesAndGradientsAreThoseOfALinearLayerAndTheSeparateOps) {
+  const DenseCase c = GetParam();
+  torch::manual_seed(11 + c.groups + c.rows);
+  const int64_t h = 64;
+  const auto leaf = [](torch::Tensor t, bool grad = true) { return t.detach().requires_grad_(grad); };
+  const torch::Tensor x0 = torch::randn({c.groups, c.rows, c.in});
+  const torch::Tensor weight0 = torch::randn({c.groups, h, c.in}) / std::sqrt(static_cast<double>(c.in));
+  const torch::Tensor bias0 = 0.3 * torch::randn({c.groups, h});
+  const torch::Tensor w0 = 1.0 + 0.3 * torch::randn({c.groups, h}), b0 = 0.3 * torch::randn({c.groups, h});
+  const torch::Tensor gy = torch::randn({c.groups, c.rows, h});
+  const bool one = c.groups == 1;
+  const auto pick = [&](const torch::Tensor& t) { return leaf(one ? t[0].clone() : t.clone()); };
+  torch::Tensor x = leaf(one ? x0[0].clone() : x0.clone(), c.x_grad);
+  torch::Tensor weight = pick(weight0), bias = pick(bias0), w = pick(w0), b = pick(b0);
+  const torch::Tensor y = DenseActLayerNorm(x, weight, bias, w, b, c.act);
+  ASSERT_EQ(y.sizes(), (one ? std::vector<int64_t>{c.rows, h} : std::vector<int64_t>{c.groups, c.rows, h}));
+  y.backward(one ? gy[0] : gy);
+  EXPECT_EQ(x.grad().defined(), c.x_grad);
+  for (int g = 0; g < c.groups; ++g) {
+    torch::Tensor xr = leaf(x0[g].clone(), c.x_grad), weightr = leaf(weight0[g].clone()),
+                  biasr = leaf(bias0[g].clone()), wr = leaf(w0[g].clone()), br = leaf(b0[g].clone());
+    const torch::Tensor z = torch::nn::functional::linear(xr, weightr, biasr);
+    const torch::Tensor a = c.act == NormAct::kTanh ? torch::tanh(z) : c.act == NormAct::kRelu ? torch::relu(z) : z;
+    const torch::Tensor yr = torch::layer_norm(a, {h}, wr, br, 1e-5);
+    yr.backward(gy[g]);
+    const auto part = [&](const torch::Tensor& t) { return one ? t : t[g]; };
+    EXPECT_LT((part(y) - yr).abs().max().item<double>(), 5e-5) << "values, group " << g;
+    EXPECT_LT((part(weight.grad()) - weightr.grad()).abs().max().item<double>(), 5e-4) << "dweight, group " << g;
+    EXPECT_LT((part(bias.grad()) - biasr.grad()).abs().max().item<double>(), 5e-4) << "dbias, group " << g;
+    EXPECT_LT((part(w.grad()) - wr.grad()).abs().max().item<double>(), 5e-4) << "dw, group " << g;
+    EXPECT_LT((part(b.grad()) - br.grad()).abs().max().item<double>(), 5e-4) << "db, group " << g;
+    if (c.x_grad) {
+      EXPECT_LT((part(x.grad()) - xr.grad()).abs().max().item<double>(), 5e-5) << "dx, group " << g;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Layers, DenseActLayerNormTest,
+    ::testing::Values(DenseCase{NormAct::kTanh, 1, 200, 18, false}, DenseCase{NormAct::kTanh, 1, 128, 64, true},
+                      DenseCase{NormAct::kRelu, 1, 37, 57, true}, DenseCase{NormAct::kNone, 1, 65, 9, true},
+                      DenseCase{NormAct::kTanh, 3, 100, 57, false}, DenseCase{NormAct::kTanh, 3, 64, 64, true},
+                      DenseCase{NormAct::kRelu, 2, 1, 64, true}),
+    [](const ::testing::TestParamInfo<DenseCase>& i) {
+      const char* a = i.param.act == NormAct::kNone ? "none" : i.param.act == NormAct::kTanh ? "tanh" : "relu";
+      return std::string(a) + "_" + std::to_string(i.param.groups) + "_groups_" + std::to_string(i.param.rows) +
+             "_rows_" + std::to_string(i.param.in) + "_in" + (i.param.x_grad ? "_dx" : "");
+    });
+
+TEST(DenseActLayerNormShapeTest, ShapesThatDoNotFitAreRefused) {
+  const torch::Tensor x = torch::randn({5, 8});
+  const torch::Tensor ones = torch::ones({4}), zeros = torch::zeros({4});
+  EXPECT_THROW(DenseActLayerNorm(x, torch::randn({4, 7}), zeros, ones, zeros, NormAct::kTanh), std::invalid_argument)
+      << "in dims differ";
+  EXPECT_THROW(DenseActLayerNorm(x, torch::randn({4, 8}), torch::zeros({3}), ones, zeros, NormAct::kTanh),
+               std::invalid_argument)
+      << "bias of another width";
+  EXPECT_THROW(DenseActLayerNorm(x, torch::randn({2, 4, 8}), torch::zeros({2, 4}), torch::ones({2, 4}),
+                                 torch::zeros({2, 4}), NormAct::kTanh),
+               std::invalid_argument)
+      << "groups without a group dim in x";
+  EXPECT_THROW(DenseActLayerNorm(x.to(torch::kFloat64), torch::randn({4, 8}), zeros, ones, zeros, NormAct::kTanh),
+               std::invalid_argument);
+}
 
 TEST(ActLayerNormShapeTest, ShapesThatDoNotFitAreRefused) {
   const torch::Tensor z = torch::randn({5, 8});

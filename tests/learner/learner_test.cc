@@ -33,6 +33,89 @@ TEST(PpoLossTest, ClippedSurrogateByHand) {
   EXPECT_NEAR(t.clip_fraction.item<double>(), 1.0, kTol);
 }
 
+// ActorLoss (one fused op) against the actor's Evaluate, PolicyLoss and the entropy bonus: the
+// loss, its diagnostics and every parameter's gradient, for Gaussian, Categorical and mixed heads.
+class ActorLossTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(ActorLossTest, GivesTheLossAndGradientsOfEvaluateAndPolicyLoss) {
+  using common::ActionHead;
+  using common::HeadKind;
+  const std::vector<std::vector<ActionHead>> layouts = {
+      {{HeadKind::kGaussian, 2, "waypoint"}},
+      {{HeadKind::kCategorical, 5, "move"}},
+      {{HeadKind::kGaussian, 2, "waypoint"}, {HeadKind::kCategorical, 3, "comm"}, {HeadKind::kGaussian, 1, "comm"}}};
+  const std::vector<ActionHead>& heads = layouts[GetParam()];
+  torch::manual_seed(5 + GetParam());
+  common::MlpConfig mlp;
+  mlp.hidden = 16;
+  common::Actor actor(7, heads, mlp, -0.3);
+  const int64_t b = 150;
+  const torch::Tensor obs = torch::randn({b, 7});
+  std::vector<torch::Tensor> cols;
+  for (const ActionHead& h : heads) {
+    cols.push_back(h.kind == HeadKind::kGaussian ? torch::randn({b, h.size}) : torch::randint(0, h.size, {b, 1}).to(torch::kFloat32));
+  }
+  const torch::Tensor actions = torch::cat(cols, 1);
+  // old log-probs around the new ones: ratios inside the clip range, beyond it on both sides, and
+  // exactly 1 (a tie of the surrogate's two terms)
+  torch::Tensor old_lp;
+  {
+    torch::NoGradGuard no_grad;
+    old_lp = actor->Evaluate(obs, actions).log_prob + 0.4 * torch::randn({b});
+    old_lp.narrow(0, 0, 10).copy_(actor->Evaluate(obs.narrow(0, 0, 10), actions.narrow(0, 0, 10)).log_prob);
+  }
+  const torch::Tensor adv = torch::randn({b});
+  const double clip = 0.2, coef = 0.05;
+  const auto grads = [&]() {
+    std::vector<torch::Tensor> g;
+    for (torch::Tensor& p : actor->parameters()) {
+      g.push_back(p.grad().clone());
+      p.mutable_grad().zero_();
+    }
+    return g;
+  };
+  const common::ActionEval ev = actor->Evaluate(obs, actions);
+  const PolicyLossTerms ref = PolicyLoss(ev.log_prob, old_lp, adv, clip);
+  const torch::Tensor ref_loss = ref.loss - coef * ev.entropy.mean();
+  ref_loss.backward();
+  const std::vector<torch::Tensor> g_ref = grads();
+  const auto [outputs, log_std] = actor->HeadOutputs(obs);
+  const ActorLossTerms fused = ActorLoss(heads, outputs, log_std, actions, old_lp, adv, clip, coef);
+  fused.loss.backward();
+  const std::vector<torch::Tensor> g_fused = grads();
+  EXPECT_NEAR(fused.loss.item<double>(), ref_loss.item<double>(), 1e-5);
+  EXPECT_NEAR(fused.policy_loss, ref.loss.item<double>(), 1e-5);
+  EXPECT_NEAR(fused.entropy, ev.entropy.mean().item<double>(), 1e-5);
+  EXPECT_NEAR(fused.approx_kl, ref.approx_kl.item<double>(), 1e-5);
+  EXPECT_NEAR(fused.clip_fraction, ref.clip_fraction.item<double>(), 1e-6);
+  EXPECT_GT(fused.clip_fraction, 0.1) << "the case should clip";
+  EXPECT_LT(fused.clip_fraction, 0.9) << "the case should also stay inside the range";
+  ASSERT_EQ(g_fused.size(), g_ref.size());
+  for (size_t k = 0; k < g_ref.size(); ++k) {
+    const double scale = std::max(1e-3, g_ref[k].abs().max().item<double>());
+    EXPECT_LT((g_fused[k] - g_ref[k]).abs().max().item<double>(), 1e-4 * scale) << "parameter " << k;
+  }
+}
+
+std::string HeadsName(const ::testing::TestParamInfo<int>& i) {
+  const char* const names[] = {"gaussian", "categorical", "mixed"};
+  return names[i.param];
+}
+INSTANTIATE_TEST_SUITE_P(Heads, ActorLossTest, ::testing::Values(0, 1, 2), HeadsName);
+
+TEST(ActorLossShapeTest, BadShapesAndActionsAreRefused) {
+  const std::vector<common::ActionHead> heads = {{common::HeadKind::kCategorical, 3, "move"}};
+  const torch::Tensor out = torch::randn({4, 3}), none = torch::zeros({0}), lp = torch::zeros({4});
+  EXPECT_THROW(ActorLoss(heads, torch::randn({4, 2}), none, torch::zeros({4, 1}), lp, lp, 0.2, 0.0),
+               std::invalid_argument);
+  EXPECT_THROW(ActorLoss(heads, out, torch::zeros({1}), torch::zeros({4, 1}), lp, lp, 0.2, 0.0), std::invalid_argument)
+      << "a log-std without a Gaussian head";
+  EXPECT_THROW(ActorLoss(heads, out, none, torch::full({4, 1}, 3.0f), lp, lp, 0.2, 0.0), std::invalid_argument)
+      << "action 3 of 3 choices";
+  EXPECT_THROW(ActorLoss(heads, out, none, torch::full({4, 1}, -1.0f), lp, lp, 0.2, 0.0), std::invalid_argument);
+  EXPECT_NO_THROW(ActorLoss(heads, out, none, torch::full({4, 1}, 2.0f), lp, lp, 0.2, 0.0));
+}
+
 TEST(PpoLossTest, HuberAndClippedValueLossByHand) {
   const torch::Tensor e = torch::tensor({0.5f, -3.0f, 20.0f});
   const torch::Tensor h = Huber(e, 10.0);
