@@ -209,8 +209,10 @@ std::string OpKind(const std::string& name, const std::string& backward_node, co
   return "other";
 }
 
-// Self time [s] per op kind of the profiled events (push / pop pairs, per thread).
-std::map<std::string, double> SplitByKind(const torch::autograd::profiler::thread_event_lists& lists) {
+// Self time [s] per op kind of the profiled events (push / pop pairs, per thread), and per op name
+// into `by_name` (with its call count).
+std::map<std::string, double> SplitByKind(const torch::autograd::profiler::thread_event_lists& lists,
+                                          std::map<std::string, std::pair<double, int64_t>>& by_name) {
   using torch::autograd::profiler::EventKind;
   using torch::autograd::profiler::LegacyEvent;
   std::map<std::string, double> out;
@@ -237,7 +239,11 @@ std::map<std::string, double> SplitByKind(const torch::autograd::profiler::threa
         }
         const std::string name = top.ev->name();
         if (name.rfind("macmappo::", 0) == 0) scope = name;
-        out[OpKind(name, node, scope)] += std::max(0.0, total - top.child_us) * 1e-6;
+        const double self_s = std::max(0.0, total - top.child_us) * 1e-6;
+        out[OpKind(name, node, scope)] += self_s;
+        auto& [s, calls] = by_name[name];
+        s += self_s;
+        ++calls;
       }
     }
   }
@@ -351,13 +357,21 @@ int RunUpdateBench(const UpdateBenchFlags& f) {
     const Clock::time_point t0 = Clock::now();
     pl.Update();
     const double profiled_s = Since(t0);
-    const std::map<std::string, double> kinds = SplitByKind(prof::disableProfilerLegacy());
+    std::map<std::string, std::pair<double, int64_t>> by_name;
+    const std::map<std::string, double> kinds = SplitByKind(prof::disableProfilerLegacy(), by_name);
     double sum = 0;
     for (const auto& [k, s] : kinds) sum += s;
     nlohmann::json split;
     for (const auto& [k, s] : kinds) split[k] = {{"s", s}, {"share", sum > 0 ? s / sum : 0.0}};
     // what no op accounts for (Python-free C++ glue, tensor assembly outside ops)
-    j["op_kinds"] = {{"profiled_update_s", profiled_s}, {"ops_self_s", sum}, {"by_kind", split}};
+    // the ten ops with the most self time: where to look next
+    std::vector<std::pair<std::string, std::pair<double, int64_t>>> named(by_name.begin(), by_name.end());
+    std::sort(named.begin(), named.end(), [](const auto& a, const auto& b) { return a.second.first > b.second.first; });
+    nlohmann::json top = nlohmann::json::array();
+    for (size_t k = 0; k < std::min<size_t>(10, named.size()); ++k) {
+      top.push_back({{"op", named[k].first}, {"s", named[k].second.first}, {"calls", named[k].second.second}});
+    }
+    j["op_kinds"] = {{"profiled_update_s", profiled_s}, {"ops_self_s", sum}, {"by_kind", split}, {"top_ops", top}};
   }
   if (f.json) {
     std::printf("%s\n", j.dump().c_str());

@@ -52,4 +52,5 @@ find_library(MACMAPPO_BLAS blas REQUIRED)
 target_link_libraries(macmappo_common_nets PUBLIC macmappo::common_policy ${TORCH_LIBRARIES}
                       PRIVATE PkgConfig::XSMM ${MACMAPPO_BLAS})
 # the fused activation + LayerNorm's row loops: `omp simd` vectorizes their sums (no OpenMP runtime)
-set_source_files_properties(nets/act_norm.cc PROPERTIES COMPILE_OPTIONS "-fopenmp-simd")
+# -Wno-psabi: the row sums pass 64-byte vectors between always-inline helpers (no ABI crossed)
+set_source_files_properties(nets/act_norm.cc PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-Wno-psabi")

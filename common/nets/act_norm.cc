@@ -41,21 +41,71 @@ MACMAPPO_INLINE float Tanh(float x) {
   return (x < kTiny && x > -kTiny) ? x : t;
 }
 
-// act(z) into a over one row; returns the row's sum
-template <NormAct kAct>
-MACMAPPO_INLINE float ActivateRow(const float* __restrict z, float* __restrict a, int64_t h) {
-  float s = 0.0f;
-#pragma omp simd reduction(+ : s)
-  for (int64_t j = 0; j < h; ++j) {
-    const float v = kAct == NormAct::kTanh ? Tanh(z[j]) : kAct == NormAct::kRelu ? (z[j] > 0.0f ? z[j] : 0.0f) : z[j];
-    a[j] = v;
-    s += v;
+// Row sums as trees over 16 lanes: GCC ends an `omp simd` reduction with the lanes added one
+// after another (16 dependent adds, the row's critical path: measured 60% of the forward rows'
+// time); here each 16-wide chunk adds into one vector and its halves are added pairwise.
+typedef float V16 __attribute__((vector_size(64)));
+typedef float V8 __attribute__((vector_size(32)));
+typedef float V4 __attribute__((vector_size(16)));
+
+MACMAPPO_INLINE V16 Load16(const float* p) {
+  V16 v;
+  __builtin_memcpy(&v, p, sizeof(v));
+  return v;
+}
+
+MACMAPPO_INLINE float Reduce16(V16 v) {
+  const V8 a = __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
+               __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+  const V4 b = __builtin_shufflevector(a, a, 0, 1, 2, 3) + __builtin_shufflevector(a, a, 4, 5, 6, 7);
+  return (b[0] + b[2]) + (b[1] + b[3]);
+}
+
+// sum of x - shift and of (x - shift)^2 over a row of h
+MACMAPPO_INLINE void ShiftedSums(const float* __restrict x, int64_t h, float shift, float* sum, float* squares) {
+  V16 s = {}, q = {};
+  int64_t j = 0;
+  for (; j + 16 <= h; j += 16) {
+    const V16 d = Load16(x + j) - shift;
+    s += d;
+    q += d * d;
   }
-  return s;
+  float st = 0.0f, qt = 0.0f;
+  for (; j < h; ++j) {
+    const float d = x[j] - shift;
+    st += d;
+    qt += d * d;
+  }
+  *sum = Reduce16(s) + st;
+  *squares = Reduce16(q) + qt;
+}
+
+// sums of two rows of h
+MACMAPPO_INLINE void PairSums(const float* __restrict x, const float* __restrict y, int64_t h, float* sx, float* sy) {
+  V16 s = {}, q = {};
+  int64_t j = 0;
+  for (; j + 16 <= h; j += 16) {
+    s += Load16(x + j);
+    q += Load16(y + j);
+  }
+  float st = 0.0f, qt = 0.0f;
+  for (; j < h; ++j) st += x[j], qt += y[j];
+  *sx = Reduce16(s) + st;
+  *sy = Reduce16(q) + qt;
+}
+
+// act(z) into a over one row
+template <NormAct kAct>
+MACMAPPO_INLINE void ActivateRow(const float* __restrict z, float* __restrict a, int64_t h) {
+#pragma omp simd
+  for (int64_t j = 0; j < h; ++j) {
+    a[j] = kAct == NormAct::kTanh ? Tanh(z[j]) : kAct == NormAct::kRelu ? (z[j] > 0.0f ? z[j] : 0.0f) : z[j];
+  }
 }
 
 // y = LN(act(z)) * w[g] + b[g] row by row (row r in group r / per_group); keeps act(z) in `a`
-// and each row's mean and 1 / std for the backward pass.
+// and each row's mean and 1 / std for the backward pass. The mean and variance in one pass,
+// shifted by the row's first value (no cancellation where the mean is far from 0).
 template <NormAct kAct>
 MACMAPPO_INLINE void ForwardRowsOf(const float* __restrict z, const float* __restrict w, const float* __restrict b,
                                    int64_t rows, int64_t per_group, int64_t h, float* __restrict y,
@@ -65,11 +115,13 @@ MACMAPPO_INLINE void ForwardRowsOf(const float* __restrict z, const float* __res
     const int64_t o = r * h;
     const float *wg = w + (r / per_group) * h, *bg = b + (r / per_group) * h;
     const float* ar = a + o;
-    const float mean = ActivateRow<kAct>(z + o, a + o, h) * inv_h;
-    float var = 0.0f;
-#pragma omp simd reduction(+ : var)
-    for (int64_t j = 0; j < h; ++j) var += (ar[j] - mean) * (ar[j] - mean);
-    const float rs = 1.0f / std::sqrt(var * inv_h + kEps);
+    ActivateRow<kAct>(z + o, a + o, h);
+    float sum = 0.0f, squares = 0.0f;
+    const float shift = ar[0];
+    ShiftedSums(ar, h, shift, &sum, &squares);
+    const float d = sum * inv_h, mean = shift + d;
+    const float var = std::max(0.0f, squares * inv_h - d * d);
+    const float rs = 1.0f / std::sqrt(var + kEps);
     float* yr = y + o;
 #pragma omp simd
     for (int64_t j = 0; j < h; ++j) yr[j] = (ar[j] - mean) * rs * wg[j] + bg[j];
@@ -89,28 +141,32 @@ void ForwardRows(const float* __restrict z, const float* __restrict w, const flo
   }
 }
 
-// The gradients of z, w and b from gy, row by row (gw and gb accumulate over each group's rows).
+// The gradients of z, w and b from gy, row by row (gw and gb accumulate over each group's rows);
+// `t` is scratch for 2 h floats.
 template <NormAct kAct>
 MACMAPPO_INLINE void BackwardRowsOf(const float* __restrict gy, const float* __restrict a,
                                     const float* __restrict mean, const float* __restrict rstd,
                                     const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
-                                    float* __restrict gz, float* __restrict gw, float* __restrict gb) {
+                                    float* __restrict gz, float* __restrict gw, float* __restrict gb,
+                                    float* __restrict t) {
   const float inv_h = 1.0f / static_cast<float>(h);
+  float *t1 = t, *t2 = t + h;
   for (int64_t r = 0; r < rows; ++r) {
     const int64_t o = r * h, go = (r / per_group) * h;
     const float mu = mean[r], rs = rstd[r];
     const float *gr = gy + o, *ar = a + o, *wg = w + go;
     float *gwg = gw + go, *gbg = gb + go, *gzr = gz + o;
     // xhat = (a - mean) rs; the gradient of xhat is gx = gy w: its mean, and its mean times xhat
-    float s1 = 0.0f, s2 = 0.0f;
-#pragma omp simd reduction(+ : s1, s2)
+#pragma omp simd
     for (int64_t j = 0; j < h; ++j) {
       const float xh = (ar[j] - mu) * rs, gx = gr[j] * wg[j];
       gwg[j] += gr[j] * xh;
       gbg[j] += gr[j];
-      s1 += gx;
-      s2 += gx * xh;
+      t1[j] = gx;
+      t2[j] = gx * xh;
     }
+    float s1 = 0.0f, s2 = 0.0f;
+    PairSums(t1, t2, h, &s1, &s2);
     const float m1 = s1 * inv_h, m2 = s2 * inv_h;
 #pragma omp simd
     for (int64_t j = 0; j < h; ++j) {
@@ -125,10 +181,11 @@ __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 void BackwardRows(const float* __restrict gy, const float* __restrict a, const float* __restrict mean,
                   const float* __restrict rstd, const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
                   NormAct act, float* __restrict gz, float* __restrict gw, float* __restrict gb) {
+  std::vector<float> t(static_cast<size_t>(2 * h));
   switch (act) {
-    case NormAct::kTanh: BackwardRowsOf<NormAct::kTanh>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
-    case NormAct::kRelu: BackwardRowsOf<NormAct::kRelu>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
-    case NormAct::kNone: BackwardRowsOf<NormAct::kNone>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
+    case NormAct::kTanh: BackwardRowsOf<NormAct::kTanh>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb, t.data()); break;
+    case NormAct::kRelu: BackwardRowsOf<NormAct::kRelu>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb, t.data()); break;
+    case NormAct::kNone: BackwardRowsOf<NormAct::kNone>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb, t.data()); break;
   }
 }
 
@@ -199,6 +256,16 @@ BlockKernels KernelsFor(int64_t o, int64_t k, int64_t n) {
   return ks;
 }
 
+// libxsmm's kernels leave the upper halves of the vector registers dirty (no vzeroupper): the
+// SSE code after them (this file's plain loops, libm) would then pay the AVX-SSE transition on
+// every instruction, 10x slower (measured: the actor's loss after a head's kernel). Cleared after
+// each kernel where the CPU has AVX.
+__attribute__((target("avx"))) void ZeroUpperAvx() { __builtin_ia32_vzeroupper(); }
+const bool kHasAvx = __builtin_cpu_supports("avx");
+inline void ZeroUpper() {
+  if (kHasAvx) ZeroUpperAvx();
+}
+
 bool Complete(const BlockKernels& k) { return k.z != nullptr && k.gx != nullptr && k.gw != nullptr; }
 
 // The layer's shapes: x [G, R, K] (or [R, K] with G = 1), weight [G, O, K], bias, w, b [G, O].
@@ -206,48 +273,60 @@ struct DenseShape {
   int64_t groups, rows, in, out;
 };
 
-class DenseActLayerNormFn : public torch::autograd::Function<DenseActLayerNormFn> {
+// A dense layer over row blocks; kNorm: with the activation + LayerNorm after it (w, b its affine),
+// else the plain Linear (w, b undefined).
+template <bool kNorm>
+class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_in,
                                const torch::Tensor& weight_in, const torch::Tensor& bias_in, const torch::Tensor& w_in,
                                const torch::Tensor& b_in, int64_t act_code) {
-    RECORD_FUNCTION("macmappo::dense_act_layer_norm", std::vector<c10::IValue>());  // `bench update`'s op kinds
+    // `bench update`'s op kinds
+    RECORD_FUNCTION(kNorm ? "macmappo::dense_act_layer_norm" : "macmappo::dense_linear", std::vector<c10::IValue>());
     const NormAct act = static_cast<NormAct>(act_code);
     const torch::Tensor x = x_in.contiguous(), weight = weight_in.contiguous(), bias = bias_in.contiguous();
-    const torch::Tensor w = w_in.contiguous(), b = b_in.contiguous();
+    const torch::Tensor w = kNorm ? w_in.contiguous() : torch::Tensor(), b = kNorm ? b_in.contiguous() : torch::Tensor();
     const DenseShape s{weight.dim() == 3 ? weight.size(0) : 1, x.size(-2), x.size(-1), weight.size(-2)};
     // W^T per group, [G, K, O]: the forward kernel's A operand
     const torch::Tensor wt = weight.transpose(-1, -2).contiguous();
     std::vector<int64_t> shape = x.sizes().vec();
     shape.back() = s.out;
-    torch::Tensor y = torch::empty(shape), a = torch::empty(shape);
-    torch::Tensor mean = torch::empty({s.groups * s.rows}), rstd = torch::empty({s.groups * s.rows});
+    torch::Tensor y = torch::empty(shape), a = kNorm ? torch::empty(shape) : torch::Tensor();
+    torch::Tensor mean = kNorm ? torch::empty({s.groups * s.rows}) : torch::Tensor();
+    torch::Tensor rstd = kNorm ? torch::empty({s.groups * s.rows}) : torch::Tensor();
     const BlockKernels full = KernelsFor(s.out, s.in, kBlock);
     const BlockKernels tail = s.rows % kBlock != 0 ? KernelsFor(s.out, s.in, s.rows % kBlock) : BlockKernels{};
-    std::vector<float> z(static_cast<size_t>(kBlock * s.out));
+    std::vector<float> scratch(kNorm ? static_cast<size_t>(kBlock * s.out) : 0);
     const float *px = x.data_ptr<float>(), *pwt = wt.data_ptr<float>(), *pbias = bias.data_ptr<float>();
-    const float *pw = w.data_ptr<float>(), *pb = b.data_ptr<float>();
-    float *py = y.data_ptr<float>(), *pa = a.data_ptr<float>(), *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
+    float* py = y.data_ptr<float>();
     for (int64_t g = 0; g < s.groups; ++g) {
+      const float* bg = pbias + g * s.out;
       for (int64_t r0 = 0; r0 < s.rows; r0 += kBlock) {
         const int64_t n = std::min(kBlock, s.rows - r0), row = g * s.rows + r0;
-        (n == kBlock ? full : tail).z(pwt + g * s.in * s.out, px + row * s.in, z.data());
-        const float* bg = pbias + g * s.out;
+        // the product goes to the scratch block (then the norm writes y) or straight to y
+        float* z = kNorm ? scratch.data() : py + row * s.out;
+        (n == kBlock ? full : tail).z(pwt + g * s.in * s.out, px + row * s.in, z);
+        ZeroUpper();
         for (int64_t r = 0; r < n; ++r) {
-          float* zr = z.data() + r * s.out;
+          float* zr = z + r * s.out;
 #pragma omp simd
           for (int64_t j = 0; j < s.out; ++j) zr[j] += bg[j];
         }
-        ForwardRows(z.data(), pw + g * s.out, pb + g * s.out, n, n, s.out, act, py + row * s.out, pa + row * s.out,
-                    pm + row, pr + row);
+        if constexpr (kNorm) {
+          ForwardRows(z, w.data_ptr<float>() + g * s.out, b.data_ptr<float>() + g * s.out, n, n, s.out, act,
+                      py + row * s.out, a.data_ptr<float>() + row * s.out, mean.data_ptr<float>() + row,
+                      rstd.data_ptr<float>() + row);
+        }
       }
     }
     ctx->saved_data["x"] = x;
     ctx->saved_data["weight"] = weight;
-    ctx->saved_data["w"] = w;
-    ctx->saved_data["a"] = a;
-    ctx->saved_data["mean"] = mean;
-    ctx->saved_data["rstd"] = rstd;
+    if constexpr (kNorm) {
+      ctx->saved_data["w"] = w;
+      ctx->saved_data["a"] = a;
+      ctx->saved_data["mean"] = mean;
+      ctx->saved_data["rstd"] = rstd;
+    }
     ctx->saved_data["act"] = act_code;
     ctx->saved_data["x_grad"] = x_in.requires_grad();
     return y;
@@ -255,46 +334,82 @@ class DenseActLayerNormFn : public torch::autograd::Function<DenseActLayerNormFn
 
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
                                                torch::autograd::tensor_list grads) {
-    RECORD_FUNCTION("macmappo::dense_act_layer_norm_backward", std::vector<c10::IValue>());
+    RECORD_FUNCTION(kNorm ? "macmappo::dense_act_layer_norm_backward" : "macmappo::dense_linear_backward",
+                    std::vector<c10::IValue>());
     const NormAct act = static_cast<NormAct>(ctx->saved_data["act"].toInt());
     const torch::Tensor x = ctx->saved_data["x"].toTensor(), weight = ctx->saved_data["weight"].toTensor();
-    const torch::Tensor w = ctx->saved_data["w"].toTensor(), a = ctx->saved_data["a"].toTensor();
-    const torch::Tensor mean = ctx->saved_data["mean"].toTensor(), rstd = ctx->saved_data["rstd"].toTensor();
     const bool x_grad = ctx->saved_data["x_grad"].toBool();
     const torch::Tensor gy = grads[0].contiguous();
     const DenseShape s{weight.dim() == 3 ? weight.size(0) : 1, x.size(-2), x.size(-1), weight.size(-2)};
+    const std::vector<int64_t> affine = weight.sizes().slice(0, weight.dim() - 1).vec();
     // the weight's gradient accumulates transposed ([G, K, O], the kernel's C), then turns
     torch::Tensor gwt = torch::zeros({s.groups, s.in, s.out}), gbias = torch::zeros({s.groups, s.out});
-    torch::Tensor gw = torch::zeros_like(w), gb = torch::zeros_like(w);
+    torch::Tensor gw = kNorm ? torch::zeros(affine) : torch::Tensor(), gb = kNorm ? torch::zeros(affine) : torch::Tensor();
     torch::Tensor gx = x_grad ? torch::empty_like(x) : torch::Tensor();
+    torch::Tensor w, a, mean, rstd;
+    if constexpr (kNorm) {
+      w = ctx->saved_data["w"].toTensor(), a = ctx->saved_data["a"].toTensor();
+      mean = ctx->saved_data["mean"].toTensor(), rstd = ctx->saved_data["rstd"].toTensor();
+    }
     const BlockKernels full = KernelsFor(s.out, s.in, kBlock);
     const BlockKernels tail = s.rows % kBlock != 0 ? KernelsFor(s.out, s.in, s.rows % kBlock) : BlockKernels{};
-    std::vector<float> gz(static_cast<size_t>(kBlock * s.out));
-    const float *px = x.data_ptr<float>(), *pweight = weight.data_ptr<float>(), *pw = w.data_ptr<float>();
-    const float *pa = a.data_ptr<float>(), *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
-    const float* pgy = gy.data_ptr<float>();
-    float *pgwt = gwt.data_ptr<float>(), *pgbias = gbias.data_ptr<float>(), *pgw = gw.data_ptr<float>();
-    float *pgb = gb.data_ptr<float>(), *pgx = x_grad ? gx.data_ptr<float>() : nullptr;
+    std::vector<float> scratch(kNorm ? static_cast<size_t>(kBlock * s.out) : 0);
+    const float *px = x.data_ptr<float>(), *pweight = weight.data_ptr<float>(), *pgy = gy.data_ptr<float>();
+    float *pgwt = gwt.data_ptr<float>(), *pgbias = gbias.data_ptr<float>(), *pgx = x_grad ? gx.data_ptr<float>() : nullptr;
     for (int64_t g = 0; g < s.groups; ++g) {
       float* gbg = pgbias + g * s.out;
       for (int64_t r0 = 0; r0 < s.rows; r0 += kBlock) {
         const int64_t n = std::min(kBlock, s.rows - r0), row = g * s.rows + r0;
         const BlockKernels& k = n == kBlock ? full : tail;
-        BackwardRows(pgy + row * s.out, pa + row * s.out, pm + row, pr + row, pw + g * s.out, n, n, s.out, act,
-                     gz.data(), pgw + g * s.out, pgb + g * s.out);
+        // the gradient of the product: through the norm and activation, or y's own
+        const float* gz = pgy + row * s.out;
+        if constexpr (kNorm) {
+          BackwardRows(gz, a.data_ptr<float>() + row * s.out, mean.data_ptr<float>() + row,
+                       rstd.data_ptr<float>() + row, w.data_ptr<float>() + g * s.out, n, n, s.out, act, scratch.data(),
+                       gw.data_ptr<float>() + g * s.out, gb.data_ptr<float>() + g * s.out);
+          gz = scratch.data();
+        }
         for (int64_t r = 0; r < n; ++r) {
-          const float* gzr = gz.data() + r * s.out;
+          const float* gzr = gz + r * s.out;
 #pragma omp simd
           for (int64_t j = 0; j < s.out; ++j) gbg[j] += gzr[j];
         }
-        k.gw(gz.data(), px + row * s.in, pgwt + g * s.in * s.out);
-        if (x_grad) k.gx(pweight + g * s.out * s.in, gz.data(), pgx + row * s.in);
+        k.gw(gz, px + row * s.in, pgwt + g * s.in * s.out);
+        if (x_grad) k.gx(pweight + g * s.out * s.in, gz, pgx + row * s.in);
+        ZeroUpper();
       }
     }
     const torch::Tensor gweight = gwt.transpose(-1, -2).contiguous().view(weight.sizes());
-    return {gx, gweight, gbias.view(weight.sizes().slice(0, weight.dim() - 1)), gw, gb, torch::Tensor()};
+    return {gx, gweight, gbias.view(affine), gw, gb, torch::Tensor()};
   }
 };
+
+// Whether libxsmm has the block kernels for this layer (and there are rows to compute).
+bool BlockKernelsFor(const torch::Tensor& x, const torch::Tensor& weight) {
+  const int64_t rows = x.size(-2), o = weight.size(-2), k = weight.size(-1);
+  return rows > 0 && Complete(KernelsFor(o, k, kBlock)) && (rows % kBlock == 0 || Complete(KernelsFor(o, k, rows % kBlock)));
+}
+
+// The shapes DenseActLayerNorm and DenseLinear take; throws naming them.
+void CheckDenseShapes(const char* op, const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                      const std::vector<torch::Tensor>& affine) {
+  const bool grouped = weight.dim() == 3;
+  bool fits = x.scalar_type() == torch::kFloat32 && weight.scalar_type() == torch::kFloat32 &&
+              bias.scalar_type() == torch::kFloat32 && (weight.dim() == 2 || grouped) && x.dim() == weight.dim() &&
+              (!grouped || x.size(0) == weight.size(0)) && x.size(-1) == weight.size(-1) &&
+              bias.sizes() == weight.sizes().slice(0, weight.dim() - 1) && x.device().is_cpu();
+  std::string names;
+  for (const torch::Tensor& t : affine) {
+    fits = fits && t.sizes() == bias.sizes() && t.scalar_type() == torch::kFloat32;
+    names += ", " + c10::str(t.sizes());
+  }
+  if (!fits) {
+    throw std::invalid_argument(std::string(op) + ": x " + c10::str(x.sizes()) + " with weight " +
+                                c10::str(weight.sizes()) + ", bias " + c10::str(bias.sizes()) + names +
+                                " (float32 on the CPU; x [R, K] with weight [O, K], or x [G, R, K] with weight "
+                                "[G, O, K]; bias" + (affine.empty() ? "" : ", w, b") + " [O] or [G, O])");
+  }
+}
 
 }  // namespace
 
@@ -313,28 +428,21 @@ torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const
 
 torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                                 const torch::Tensor& w, const torch::Tensor& b, NormAct act) {
-  const bool grouped = weight.dim() == 3;
-  const bool shapes = x.scalar_type() == torch::kFloat32 && weight.scalar_type() == torch::kFloat32 &&
-                      (weight.dim() == 2 || grouped) && x.dim() == weight.dim() &&
-                      (!grouped || x.size(0) == weight.size(0)) && x.size(-1) == weight.size(-1) &&
-                      bias.sizes() == weight.sizes().slice(0, weight.dim() - 1) && w.sizes() == bias.sizes() &&
-                      b.sizes() == bias.sizes() && x.device().is_cpu();
-  if (!shapes) {
-    throw std::invalid_argument("DenseActLayerNorm: x " + c10::str(x.sizes()) + " with weight " +
-                                c10::str(weight.sizes()) + ", bias " + c10::str(bias.sizes()) + ", w " +
-                                c10::str(w.sizes()) + ", b " + c10::str(b.sizes()) +
-                                " (float32 on the CPU; x [R, K] with weight [O, K], or x [G, R, K] with weight "
-                                "[G, O, K]; bias, w, b [O] or [G, O])");
+  CheckDenseShapes("DenseActLayerNorm", x, weight, bias, {w, b});
+  if (!BlockKernelsFor(x, weight)) return ActLayerNorm(DenseLinear(x, weight, bias), w, b, act);
+  return DenseFn<true>::apply(x, weight, bias, w, b, static_cast<int64_t>(act));
+}
+
+torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  CheckDenseShapes("DenseLinear", x, weight, bias, {});
+  if (!BlockKernelsFor(x, weight)) {
+    // no JIT code for this CPU (or nothing to compute): LibTorch's product
+    return weight.dim() == 3 ? torch::baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+                             : torch::addmm(bias, x, weight.t());
   }
-  const int64_t rows = x.size(-2);
-  if (rows == 0 || !Complete(KernelsFor(weight.size(-2), weight.size(-1), kBlock)) ||
-      (rows % kBlock != 0 && !Complete(KernelsFor(weight.size(-2), weight.size(-1), rows % kBlock)))) {
-    // no JIT code for this CPU (or nothing to compute): LibTorch's product, then the fused op
-    const torch::Tensor z = grouped ? torch::baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
-                                    : torch::addmm(bias, x, weight.t());
-    return ActLayerNorm(z, w, b, act);
-  }
-  return DenseActLayerNormFn::apply(x, weight, bias, w, b, static_cast<int64_t>(act));
+  // no affine: two empty tensors in its place (autograd takes no undefined input)
+  const torch::Tensor none = torch::empty({0});
+  return DenseFn<false>::apply(x, weight, bias, none, none, static_cast<int64_t>(NormAct::kNone));
 }
 
 }  // namespace macmappo::common

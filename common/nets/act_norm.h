@@ -24,4 +24,8 @@ torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const
 torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                                 const torch::Tensor& w, const torch::Tensor& b, NormAct act);
 
+// The Linear layer alone in the same row blocks, x weight^T + bias (shapes as DenseActLayerNorm):
+// for the heads, whose few outputs (a value, a waypoint) LibTorch's GEMM computes slowly.
+torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias);
+
 }  // namespace macmappo::common

@@ -140,7 +140,8 @@ std::pair<torch::Tensor, torch::Tensor> ActorImpl::HeadOutputs(const torch::Tens
   const torch::Tensor f = trunk->forward(obs);
   std::vector<torch::Tensor> outs, stds;
   for (size_t k = 0; k < heads.size(); ++k) {
-    outs.push_back(outputs[k]->as<torch::nn::Linear>()->forward(f));
+    const auto& head = outputs[k]->as<torch::nn::Linear>();
+    outs.push_back(DenseLinear(f, head->weight, head->bias));
     if (heads[k].kind == HeadKind::kGaussian) stds.push_back(log_stds[k]);
   }
   torch::Tensor out = outs.size() == 1 ? outs.front() : torch::cat(outs, 1);
@@ -210,7 +211,7 @@ torch::Tensor CriticEnsembleImpl::Run(const torch::Tensor& x_in, const std::vect
                           params[norms + 2 * i + 1], act);
   }
   const size_t v = norms + 2 * static_cast<size_t>(config_.layers);
-  return torch::baddbmm(params[v + 1].unsqueeze(1), x, params[v].transpose(1, 2)).squeeze(-1);
+  return DenseLinear(x, params[v], params[v + 1]).squeeze(-1);
 }
 
 std::vector<float> CriticEnsembleImpl::MemberParameters(int m) {

@@ -112,6 +112,43 @@ INSTANTIATE_TEST_SUITE_P(
              "_rows_" + std::to_string(i.param.in) + "_in" + (i.param.x_grad ? "_dx" : "");
     });
 
+struct LinearCase {
+  int groups;
+  int64_t rows, in, out;
+};
+
+class DenseLinearTest : public ::testing::TestWithParam<LinearCase> {};
+
+TEST_P(DenseLinearTest, ValuesAndGradientsAreThoseOfALinearLayer) {
+  const LinearCase c = GetParam();
+  torch::manual_seed(3 + c.rows + c.out);
+  const auto leaf = [](torch::Tensor t) { return t.detach().requires_grad_(true); };
+  const torch::Tensor x0 = torch::randn({c.groups, c.rows, c.in}), weight0 = torch::randn({c.groups, c.out, c.in});
+  const torch::Tensor bias0 = torch::randn({c.groups, c.out}), gy = torch::randn({c.groups, c.rows, c.out});
+  const bool one = c.groups == 1;
+  torch::Tensor x = leaf(one ? x0[0] : x0), weight = leaf(one ? weight0[0] : weight0), bias = leaf(one ? bias0[0] : bias0);
+  const torch::Tensor y = DenseLinear(x, weight, bias);
+  y.backward(one ? gy[0] : gy);
+  for (int g = 0; g < c.groups; ++g) {
+    torch::Tensor xr = leaf(x0[g]), weightr = leaf(weight0[g]), biasr = leaf(bias0[g]);
+    const torch::Tensor yr = torch::nn::functional::linear(xr, weightr, biasr);
+    yr.backward(gy[g]);
+    const auto part = [&](const torch::Tensor& t) { return one ? t : t[g]; };
+    EXPECT_LT((part(y) - yr).abs().max().item<double>(), 5e-5) << "values, group " << g;
+    EXPECT_LT((part(x.grad()) - xr.grad()).abs().max().item<double>(), 5e-5) << "dx, group " << g;
+    EXPECT_LT((part(weight.grad()) - weightr.grad()).abs().max().item<double>(), 5e-4) << "dweight, group " << g;
+    EXPECT_LT((part(bias.grad()) - biasr.grad()).abs().max().item<double>(), 5e-4) << "dbias, group " << g;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Heads, DenseLinearTest,
+                         ::testing::Values(LinearCase{1, 150, 64, 2}, LinearCase{1, 64, 64, 5}, LinearCase{3, 77, 64, 1},
+                                           LinearCase{2, 5, 16, 3}),
+                         [](const ::testing::TestParamInfo<LinearCase>& i) {
+                           return std::to_string(i.param.groups) + "_groups_" + std::to_string(i.param.rows) + "_rows_" +
+                                  std::to_string(i.param.out) + "_out";
+                         });
+
 TEST(DenseActLayerNormShapeTest, ShapesThatDoNotFitAreRefused) {
   const torch::Tensor x = torch::randn({5, 8});
   const torch::Tensor ones = torch::ones({4}), zeros = torch::zeros({4});
@@ -124,6 +161,7 @@ TEST(DenseActLayerNormShapeTest, ShapesThatDoNotFitAreRefused) {
                                  torch::zeros({2, 4}), NormAct::kTanh),
                std::invalid_argument)
       << "groups without a group dim in x";
+  EXPECT_THROW(DenseLinear(x, torch::randn({4, 8}), torch::zeros({4, 1})), std::invalid_argument) << "bias [O, 1]";
   EXPECT_THROW(DenseActLayerNorm(x.to(torch::kFloat64), torch::randn({4, 8}), zeros, ones, zeros, NormAct::kTanh),
                std::invalid_argument);
 }
