@@ -42,6 +42,7 @@ target_link_libraries(macmappo_common_policy PUBLIC macmappo::common Eigen3::Eig
 macmappo_add_library(common_nets
   nets/act_norm.cc
   nets/networks.cc
+  nets/tanh_rows.cc
   nets/policy_bank.cc
 )
 # libxsmm (Debian's static build): JIT small-matrix kernels for the fused dense layers; its
@@ -54,3 +55,6 @@ target_link_libraries(macmappo_common_nets PUBLIC macmappo::common_policy ${TORC
 # the fused activation + LayerNorm's row loops: `omp simd` vectorizes their sums (no OpenMP runtime)
 # -Wno-psabi: the row sums pass 64-byte vectors between always-inline helpers (no ABI crossed)
 set_source_files_properties(nets/act_norm.cc PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-Wno-psabi")
+# tanh's division as a reciprocal estimate + Newton step (tanh_rows.cc says why)
+set_source_files_properties(nets/tanh_rows.cc PROPERTIES COMPILE_OPTIONS
+  "-fopenmp-simd;-funsafe-math-optimizations;-ffinite-math-only;-fno-trapping-math;-mrecip")

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "common/nets/tanh_rows.h"
+
 namespace macmappo::common {
 namespace {
 
@@ -19,27 +21,6 @@ constexpr float kEps = 1e-5f;  // torch::nn::LayerNorm's default
 // vector reductions, the selects as blends; compiled with -fopenmp-simd), built for AVX-512
 // (x86-64-v4), AVX2 (x86-64-v3) and plain x86-64, chosen at load time by the CPU.
 #define MACMAPPO_INLINE inline __attribute__((always_inline))
-
-// tanh as Eigen's float tanh (Eigen/src/Core/MathFunctionsImpl.h): a 13/6 rational function of
-// x clamped to +-7.905, x itself for |x| < 0.0004.
-MACMAPPO_INLINE float Tanh(float x) {
-  constexpr float kClamp = 7.90531110763549805f, kTiny = 0.0004f;
-  float c = x > kClamp ? kClamp : x;
-  c = c < -kClamp ? -kClamp : c;
-  const float x2 = c * c;
-  float p = x2 * -2.76076847742355e-16f + 2.00018790482477e-13f;
-  p = x2 * p + -8.60467152213735e-11f;
-  p = x2 * p + 5.12229709037114e-08f;
-  p = x2 * p + 1.48572235717979e-05f;
-  p = x2 * p + 6.37261928875436e-04f;
-  p = x2 * p + 4.89352455891786e-03f;
-  p = c * p;
-  float q = x2 * 1.19825839466702e-06f + 1.18534705686654e-04f;
-  q = x2 * q + 2.26843463243900e-03f;
-  q = x2 * q + 4.89352518554385e-03f;
-  const float t = p / q;
-  return (x < kTiny && x > -kTiny) ? x : t;
-}
 
 // Row sums as trees over 16 lanes: GCC ends an `omp simd` reduction with the lanes added one
 // after another (16 dependent adds, the row's critical path: measured 60% of the forward rows'
@@ -80,53 +61,56 @@ MACMAPPO_INLINE void ShiftedSums(const float* __restrict x, int64_t h, float shi
   *squares = Reduce16(q) + qt;
 }
 
-// sums of two rows of h
-MACMAPPO_INLINE void PairSums(const float* __restrict x, const float* __restrict y, int64_t h, float* sx, float* sy) {
-  V16 s = {}, q = {};
-  int64_t j = 0;
-  for (; j + 16 <= h; j += 16) {
-    s += Load16(x + j);
-    q += Load16(y + j);
+// act(z) into a over n values (tanh: tanh_rows.cc)
+template <NormAct kAct>
+MACMAPPO_INLINE void Activate(const float* __restrict z, float* __restrict a, int64_t n) {
+  if constexpr (kAct == NormAct::kTanh) {
+    TanhValues(z, a, n);
+  } else {
+#pragma omp simd
+    for (int64_t j = 0; j < n; ++j) a[j] = kAct == NormAct::kRelu ? (z[j] > 0.0f ? z[j] : 0.0f) : z[j];
   }
-  float st = 0.0f, qt = 0.0f;
-  for (; j < h; ++j) st += x[j], qt += y[j];
-  *sx = Reduce16(s) + st;
-  *sy = Reduce16(q) + qt;
 }
 
-// act(z) into a over one row
-template <NormAct kAct>
-MACMAPPO_INLINE void ActivateRow(const float* __restrict z, float* __restrict a, int64_t h) {
-#pragma omp simd
-  for (int64_t j = 0; j < h; ++j) {
-    a[j] = kAct == NormAct::kTanh ? Tanh(z[j]) : kAct == NormAct::kRelu ? (z[j] > 0.0f ? z[j] : 0.0f) : z[j];
-  }
-}
+constexpr int64_t kChunk = 64;  // rows whose statistics are taken together
 
 // y = LN(act(z)) * w[g] + b[g] row by row (row r in group r / per_group); keeps act(z) in `a`
 // and each row's mean and 1 / std for the backward pass. The mean and variance in one pass,
-// shifted by the row's first value (no cancellation where the mean is far from 0).
+// shifted by the row's first value (no cancellation where the mean is far from 0). In chunks of
+// rows, in three phases: every row's activation and sums (rows independent, so the CPU overlaps
+// one row's sums with the next row's activation), the statistics of all rows at once (vector
+// sqrt and division), then every row's normalization.
 template <NormAct kAct>
 MACMAPPO_INLINE void ForwardRowsOf(const float* __restrict z, const float* __restrict w, const float* __restrict b,
                                    int64_t rows, int64_t per_group, int64_t h, float* __restrict y,
                                    float* __restrict a, float* __restrict mean_out, float* __restrict rstd_out) {
   const float inv_h = 1.0f / static_cast<float>(h);
-  for (int64_t r = 0; r < rows; ++r) {
-    const int64_t o = r * h;
-    const float *wg = w + (r / per_group) * h, *bg = b + (r / per_group) * h;
-    const float* ar = a + o;
-    ActivateRow<kAct>(z + o, a + o, h);
-    float sum = 0.0f, squares = 0.0f;
-    const float shift = ar[0];
-    ShiftedSums(ar, h, shift, &sum, &squares);
-    const float d = sum * inv_h, mean = shift + d;
-    const float var = std::max(0.0f, squares * inv_h - d * d);
-    const float rs = 1.0f / std::sqrt(var + kEps);
-    float* yr = y + o;
+  float shift[kChunk], sum[kChunk], squares[kChunk];
+  for (int64_t r0 = 0; r0 < rows; r0 += kChunk) {
+    const int64_t n = std::min(kChunk, rows - r0);
+    Activate<kAct>(z + r0 * h, a + r0 * h, n * h);
+    for (int64_t k = 0; k < n; ++k) {
+      const int64_t o = (r0 + k) * h;
+      shift[k] = a[o];
+      ShiftedSums(a + o, h, shift[k], &sum[k], &squares[k]);
+    }
+    float* mu = mean_out + r0;
+    float* rs = rstd_out + r0;
 #pragma omp simd
-    for (int64_t j = 0; j < h; ++j) yr[j] = (ar[j] - mean) * rs * wg[j] + bg[j];
-    mean_out[r] = mean;
-    rstd_out[r] = rs;
+    for (int64_t k = 0; k < n; ++k) {
+      const float d = sum[k] * inv_h;
+      const float var = std::max(0.0f, squares[k] * inv_h - d * d);
+      mu[k] = shift[k] + d;
+      rs[k] = 1.0f / std::sqrt(var + kEps);
+    }
+    for (int64_t k = 0; k < n; ++k) {
+      const int64_t r = r0 + k, o = r * h;
+      const float *wg = w + (r / per_group) * h, *bg = b + (r / per_group) * h, *ar = a + o;
+      const float m = mu[k], sd = rs[k];
+      float* yr = y + o;
+#pragma omp simd
+      for (int64_t j = 0; j < h; ++j) yr[j] = (ar[j] - m) * sd * wg[j] + bg[j];
+    }
   }
 }
 
@@ -141,38 +125,57 @@ void ForwardRows(const float* __restrict z, const float* __restrict w, const flo
   }
 }
 
-// The gradients of z, w and b from gy, row by row (gw and gb accumulate over each group's rows);
-// `t` is scratch for 2 h floats.
+MACMAPPO_INLINE void Store16(float* p, V16 v) { __builtin_memcpy(p, &v, sizeof(v)); }
+
+// The gradients of z, w and b from gy, row by row (gw and gb accumulate over each group's rows).
+// In chunks of rows: every row's first pass (the affine's gradients and the two sums the
+// normalization's gradient needs; rows independent but for gw and gb), then every row's second.
 template <NormAct kAct>
 MACMAPPO_INLINE void BackwardRowsOf(const float* __restrict gy, const float* __restrict a,
                                     const float* __restrict mean, const float* __restrict rstd,
                                     const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
-                                    float* __restrict gz, float* __restrict gw, float* __restrict gb,
-                                    float* __restrict t) {
+                                    float* __restrict gz, float* __restrict gw, float* __restrict gb) {
   const float inv_h = 1.0f / static_cast<float>(h);
-  float *t1 = t, *t2 = t + h;
-  for (int64_t r = 0; r < rows; ++r) {
-    const int64_t o = r * h, go = (r / per_group) * h;
-    const float mu = mean[r], rs = rstd[r];
-    const float *gr = gy + o, *ar = a + o, *wg = w + go;
-    float *gwg = gw + go, *gbg = gb + go, *gzr = gz + o;
-    // xhat = (a - mean) rs; the gradient of xhat is gx = gy w: its mean, and its mean times xhat
-#pragma omp simd
-    for (int64_t j = 0; j < h; ++j) {
-      const float xh = (ar[j] - mu) * rs, gx = gr[j] * wg[j];
-      gwg[j] += gr[j] * xh;
-      gbg[j] += gr[j];
-      t1[j] = gx;
-      t2[j] = gx * xh;
+  float m1[kChunk], m2[kChunk];
+  for (int64_t r0 = 0; r0 < rows; r0 += kChunk) {
+    const int64_t n = std::min(kChunk, rows - r0);
+    for (int64_t k = 0; k < n; ++k) {
+      const int64_t r = r0 + k, o = r * h, go = (r / per_group) * h;
+      const float mu = mean[r], rs = rstd[r];
+      const float *gr = gy + o, *ar = a + o, *wg = w + go;
+      float *gwg = gw + go, *gbg = gb + go;
+      // xhat = (a - mean) rs; the gradient of xhat is gx = gy w: its mean, and its mean times xhat
+      V16 s1 = {}, s2 = {};
+      int64_t j = 0;
+      for (; j + 16 <= h; j += 16) {
+        const V16 g = Load16(gr + j), xh = (Load16(ar + j) - mu) * rs, gx = g * Load16(wg + j);
+        Store16(gwg + j, Load16(gwg + j) + g * xh);
+        Store16(gbg + j, Load16(gbg + j) + g);
+        s1 += gx;
+        s2 += gx * xh;
+      }
+      float t1 = 0.0f, t2 = 0.0f;
+      for (; j < h; ++j) {
+        const float xh = (ar[j] - mu) * rs, gx = gr[j] * wg[j];
+        gwg[j] += gr[j] * xh;
+        gbg[j] += gr[j];
+        t1 += gx;
+        t2 += gx * xh;
+      }
+      m1[k] = (Reduce16(s1) + t1) * inv_h;
+      m2[k] = (Reduce16(s2) + t2) * inv_h;
     }
-    float s1 = 0.0f, s2 = 0.0f;
-    PairSums(t1, t2, h, &s1, &s2);
-    const float m1 = s1 * inv_h, m2 = s2 * inv_h;
+    for (int64_t k = 0; k < n; ++k) {
+      const int64_t r = r0 + k, o = r * h;
+      const float mu = mean[r], rs = rstd[r], c1 = m1[k], c2 = m2[k];
+      const float *gr = gy + o, *ar = a + o, *wg = w + (r / per_group) * h;
+      float* gzr = gz + o;
 #pragma omp simd
-    for (int64_t j = 0; j < h; ++j) {
-      const float xh = (ar[j] - mu) * rs;
-      const float d = (gr[j] * wg[j] - m1 - xh * m2) * rs;
-      gzr[j] = kAct == NormAct::kTanh ? d * (1.0f - ar[j] * ar[j]) : kAct == NormAct::kRelu ? (ar[j] > 0.0f ? d : 0.0f) : d;
+      for (int64_t j = 0; j < h; ++j) {
+        const float xh = (ar[j] - mu) * rs;
+        const float d = (gr[j] * wg[j] - c1 - xh * c2) * rs;
+        gzr[j] = kAct == NormAct::kTanh ? d * (1.0f - ar[j] * ar[j]) : kAct == NormAct::kRelu ? (ar[j] > 0.0f ? d : 0.0f) : d;
+      }
     }
   }
 }
@@ -181,11 +184,10 @@ __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 void BackwardRows(const float* __restrict gy, const float* __restrict a, const float* __restrict mean,
                   const float* __restrict rstd, const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
                   NormAct act, float* __restrict gz, float* __restrict gw, float* __restrict gb) {
-  std::vector<float> t(static_cast<size_t>(2 * h));
   switch (act) {
-    case NormAct::kTanh: BackwardRowsOf<NormAct::kTanh>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb, t.data()); break;
-    case NormAct::kRelu: BackwardRowsOf<NormAct::kRelu>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb, t.data()); break;
-    case NormAct::kNone: BackwardRowsOf<NormAct::kNone>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb, t.data()); break;
+    case NormAct::kTanh: BackwardRowsOf<NormAct::kTanh>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
+    case NormAct::kRelu: BackwardRowsOf<NormAct::kRelu>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
+    case NormAct::kNone: BackwardRowsOf<NormAct::kNone>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
   }
 }
 
