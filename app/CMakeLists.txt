@@ -17,4 +17,9 @@ target_link_libraries(macmappo_app
 add_executable(macmappo macmappo_main.cc)
 macmappo_target_defaults(macmappo)
 add_dependencies(macmappo macmappo-worker)  # `worker` and train's local workers exec it
-target_link_libraries(macmappo PRIVATE macmappo::app macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)
+# tcmalloc (Debian's gperftools, minimal) in place of glibc's malloc: the learner's update allocates
+# and frees megabyte tensors at every op, where glibc spends 6% of the time (malloc, free,
+# consolidation); 8-20% more training env steps/s measured (docs/benchmarks.md)
+find_library(MACMAPPO_TCMALLOC tcmalloc_minimal REQUIRED)
+target_link_libraries(macmappo PRIVATE macmappo::app macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog
+                      ${MACMAPPO_TCMALLOC})

@@ -8,14 +8,14 @@
 set -euo pipefail
 
 # what the binaries load at run time (their libraries pull in the rest): the runtime image
-RUNTIME=(libtorch1.13 libopenblas0-pthread libzmq5 libprotobuf32 libsodium23 libspdlog1.10)
+RUNTIME=(libtorch1.13 libopenblas0-pthread libzmq5 libprotobuf32 libsodium23 libspdlog1.10 libtcmalloc-minimal4)
 BUILD=(
   cmake g++ make ccache pkg-config
   libtorch-dev libopenblas0-pthread
   libzmq3-dev cppzmq-dev libsodium-dev
   libprotobuf-dev protobuf-compiler
   libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
-  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev
+  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev libgoogle-perftools-dev
 )
 
 PACKAGES=(
@@ -28,7 +28,7 @@ PACKAGES=(
   libzmq3-dev cppzmq-dev libsodium-dev
   libprotobuf-dev protobuf-compiler
   libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
-  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev
+  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev libgoogle-perftools-dev
   # deployment checks, plots, namespaces for the multi-host test
   docker-compose gnuplot-nox iproute2
   # the HTML replay test opens the replay in a real headless browser

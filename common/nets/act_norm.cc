@@ -4,6 +4,7 @@
 #include <libxsmm.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
@@ -386,10 +387,12 @@ class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
   }
 };
 
+std::atomic<bool> g_block_kernels{true};
+
 // Whether libxsmm has the block kernels for this layer (and there are rows to compute).
 bool BlockKernelsFor(const torch::Tensor& x, const torch::Tensor& weight) {
   const int64_t rows = x.size(-2), o = weight.size(-2), k = weight.size(-1);
-  return rows > 0 && Complete(KernelsFor(o, k, kBlock)) && (rows % kBlock == 0 || Complete(KernelsFor(o, k, rows % kBlock)));
+  return g_block_kernels.load(std::memory_order_relaxed) && rows > 0 && Complete(KernelsFor(o, k, kBlock)) && (rows % kBlock == 0 || Complete(KernelsFor(o, k, rows % kBlock)));
 }
 
 // The shapes DenseActLayerNorm and DenseLinear take; throws naming them.
@@ -434,6 +437,8 @@ torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& wei
   if (!BlockKernelsFor(x, weight)) return ActLayerNorm(DenseLinear(x, weight, bias), w, b, act);
   return DenseFn<true>::apply(x, weight, bias, w, b, static_cast<int64_t>(act));
 }
+
+void UseBlockKernels(bool on) { g_block_kernels.store(on, std::memory_order_relaxed); }
 
 torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
   CheckDenseShapes("DenseLinear", x, weight, bias, {});

@@ -28,4 +28,8 @@ torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& wei
 // for the heads, whose few outputs (a value, a waypoint) LibTorch's GEMM computes slowly.
 torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias);
 
+// Off: DenseActLayerNorm and DenseLinear take LibTorch's products (the path of a CPU libxsmm has
+// no kernels for), process-wide; for tests that compare the two. On by default.
+void UseBlockKernels(bool on);
+
 }  // namespace macmappo::common

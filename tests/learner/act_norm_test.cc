@@ -149,6 +149,27 @@ INSTANTIATE_TEST_SUITE_P(Heads, DenseLinearTest,
                                   std::to_string(i.param.out) + "_out";
                          });
 
+// The path without libxsmm's kernels (LibTorch's product, then the fused activation + norm)
+// computes the same layer.
+TEST(DenseActLayerNormFallbackTest, LibTorchsProductsGiveTheSameLayer) {
+  torch::manual_seed(21);
+  const torch::Tensor x0 = torch::randn({3, 70, 57}), weight = torch::randn({3, 64, 57}) / 8.0;
+  const torch::Tensor bias = torch::randn({3, 64}), w = torch::ones({3, 64}), b = torch::zeros({3, 64});
+  const torch::Tensor head = torch::randn({3, 1, 64}), head_bias = torch::randn({3, 1}), gy = torch::randn({3, 70, 1});
+  std::vector<torch::Tensor> values, grads;
+  for (const bool kernels : {true, false}) {
+    UseBlockKernels(kernels);
+    torch::Tensor x = x0.clone().requires_grad_(true);
+    const torch::Tensor y = DenseLinear(DenseActLayerNorm(x, weight, bias, w, b, NormAct::kTanh), head, head_bias);
+    y.backward(gy);
+    values.push_back(y.detach());
+    grads.push_back(x.grad());
+  }
+  UseBlockKernels(true);
+  EXPECT_LT((values[0] - values[1]).abs().max().item<double>(), 5e-5);
+  EXPECT_LT((grads[0] - grads[1]).abs().max().item<double>(), 5e-5);
+}
+
 TEST(DenseActLayerNormShapeTest, ShapesThatDoNotFitAreRefused) {
   const torch::Tensor x = torch::randn({5, 8});
   const torch::Tensor ones = torch::ones({4}), zeros = torch::zeros({4});
