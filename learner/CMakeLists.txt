@@ -21,3 +21,5 @@ target_link_libraries(macmappo_learner
   PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
 # group.cc includes c10d's ProcessGroupGloo, declared only with USE_C10D_GLOO (libgloo-dev)
 set_source_files_properties(group.cc PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
+# the fused Adam loop: `omp simd` vectorizes it (no OpenMP runtime); its sqrt needs no errno
+set_source_files_properties(flat_adam.cc PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")

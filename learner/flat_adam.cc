@@ -15,16 +15,32 @@ torch::optim::AdamOptions& Options(torch::optim::Adam& opt) {
   return static_cast<torch::optim::AdamOptions&>(opt.param_groups().front().options());
 }
 
+// The Adam update of n values, in one pass (in place of LibTorch's seven ops and their
+// temporaries): torch::optim::Adam's arithmetic, in float as its kernels do, element by element.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+void AdamValues(float* __restrict p, const float* __restrict g, float* __restrict m, float* __restrict v, int64_t n,
+                float beta1, float one_minus_beta1, float beta2, float one_minus_beta2, float sqrt_bias2, float eps,
+                float step_size) {
+#pragma omp simd
+  for (int64_t i = 0; i < n; ++i) {
+    const float mi = m[i] * beta1 + one_minus_beta1 * g[i];
+    const float vi = v[i] * beta2 + one_minus_beta2 * g[i] * g[i];
+    m[i] = mi;
+    v[i] = vi;
+    p[i] -= step_size * (mi / (std::sqrt(vi) / sqrt_bias2 + eps));
+  }
+}
+
 // The Adam update of one flat slice at step count `step` (already incremented).
 void AdamUpdate(const torch::optim::AdamOptions& o, int64_t step, torch::Tensor param, const torch::Tensor& grad,
                 torch::Tensor exp_avg, torch::Tensor exp_avg_sq) {
   const double beta1 = std::get<0>(o.betas()), beta2 = std::get<1>(o.betas());
   const double bias1 = 1.0 - std::pow(beta1, static_cast<double>(step));
   const double bias2 = 1.0 - std::pow(beta2, static_cast<double>(step));
-  exp_avg.mul_(beta1).add_(grad, 1.0 - beta1);
-  exp_avg_sq.mul_(beta2).addcmul_(grad, grad, 1.0 - beta2);
-  const torch::Tensor denom = (exp_avg_sq.sqrt() / std::sqrt(bias2)).add_(o.eps());
-  param.addcdiv_(exp_avg, denom, -o.lr() / bias1);
+  AdamValues(param.data_ptr<float>(), grad.data_ptr<float>(), exp_avg.data_ptr<float>(), exp_avg_sq.data_ptr<float>(),
+             param.numel(), static_cast<float>(beta1), static_cast<float>(1.0 - beta1), static_cast<float>(beta2),
+             static_cast<float>(1.0 - beta2), static_cast<float>(std::sqrt(bias2)), static_cast<float>(o.eps()),
+             static_cast<float>(o.lr() / bias1));
 }
 
 const std::vector<torch::Tensor>& MemberParams(torch::optim::Adam& opt, size_t expect) {
