@@ -159,8 +159,8 @@ class ActorLossFn : public torch::autograd::Function<ActorLossFn> {
         } else {  // Categorical: log-softmax of the logits
           float mx = o[col];
           for (int64_t j = 1; j < size; ++j) mx = std::max(mx, o[col + j]);
-          double se = 0.0;
-          for (int64_t j = 0; j < size; ++j) se += std::exp(static_cast<double>(o[col + j] - mx));
+          float se = 0.0f;  // float exp and log, as LibTorch's float log_softmax
+          for (int64_t j = 0; j < size; ++j) se += std::exp(o[col + j] - mx);
           const double lse = mx + std::log(se);
           const int64_t k = static_cast<int64_t>(a[acol]);
           if (!(a[acol] >= 0.0f) || k >= size) {
@@ -169,7 +169,7 @@ class ActorLossFn : public torch::autograd::Function<ActorLossFn> {
           }
           double h_row = 0.0;
           for (int64_t j = 0; j < size; ++j) {
-            const double lp = o[col + j] - lse, p = std::exp(lp);
+            const double lp = o[col + j] - lse, p = std::exp(static_cast<float>(lp));
             probs[col + j] = static_cast<float>(p);
             h_row -= p * lp;
           }

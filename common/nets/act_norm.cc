@@ -416,6 +416,203 @@ void CheckDenseShapes(const char* op, const torch::Tensor& x, const torch::Tenso
   }
 }
 
+// ---- A whole MLP (input LayerNorm, dense layers, head) through the row blocks (MlpBlocks) ----
+
+// add bias[j] to every row of a block
+MACMAPPO_INLINE void AddBias(float* __restrict z, const float* __restrict bias, int64_t n, int64_t o) {
+  for (int64_t r = 0; r < n; ++r) {
+    float* zr = z + r * o;
+#pragma omp simd
+    for (int64_t j = 0; j < o; ++j) zr[j] += bias[j];
+  }
+}
+
+// gbias[j] += the column sums of a block
+MACMAPPO_INLINE void AddColumnSums(const float* __restrict g, float* __restrict gbias, int64_t n, int64_t o) {
+  for (int64_t r = 0; r < n; ++r) {
+    const float* gr = g + r * o;
+#pragma omp simd
+    for (int64_t j = 0; j < o; ++j) gbias[j] += gr[j];
+  }
+}
+
+// The MLP's layout in the parameter list: [feature w, feature b]? then per layer
+// [weight, bias, w, b], then [head weight, head bias]; all [..] or all [G, ..].
+struct MlpLayout {
+  bool feature_norm;
+  int64_t layers;
+  int64_t groups, rows, in, hidden, out;
+  size_t layer_at(int64_t l) const { return (feature_norm ? 2 : 0) + 4 * static_cast<size_t>(l); }
+  size_t head_at() const { return layer_at(layers); }
+  int64_t layer_in(int64_t l) const { return l == 0 ? in : hidden; }
+};
+
+MlpLayout LayoutOf(const torch::Tensor& x, at::TensorList p, bool feature_norm, int64_t layers) {
+  MlpLayout m{feature_norm, layers, 1, x.size(-2), x.size(-1), 0, 0};
+  const torch::Tensor& w0 = p[m.layer_at(0)];
+  m.groups = w0.dim() == 3 ? w0.size(0) : 1;
+  m.hidden = w0.size(-2);
+  m.out = p[m.head_at()].size(-2);
+  return m;
+}
+
+class MlpFn : public torch::autograd::Function<MlpFn> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_in, at::TensorList params_in,
+                               bool feature_norm, int64_t layers, int64_t act_code) {
+    RECORD_FUNCTION("macmappo::mlp_blocks", std::vector<c10::IValue>());  // `bench update`'s op kinds
+    const NormAct act = static_cast<NormAct>(act_code);
+    const torch::Tensor x = x_in.contiguous();
+    std::vector<torch::Tensor> p;
+    for (const torch::Tensor& t : params_in) p.push_back(t.contiguous());
+    const MlpLayout m = LayoutOf(x, p, feature_norm, layers);
+    const int64_t G = m.groups, R = m.rows, H = m.hidden, D = m.out, rows = G * R;
+    // saved for the backward pass: the input LayerNorm's output, each layer's activation and
+    // output, every LayerNorm's row statistics
+    torch::Tensor h0 = feature_norm ? torch::empty({rows, m.in}) : torch::Tensor();
+    torch::Tensor stats = torch::empty({layers + 1, 2, rows});
+    torch::Tensor acts = torch::empty({layers, rows, H}), outs = torch::empty({layers, rows, H});
+    std::vector<int64_t> shape = x.sizes().vec();
+    shape.back() = D;
+    torch::Tensor y = torch::empty(shape);
+    // W^T per layer and group: the forward kernels' A operands
+    std::vector<torch::Tensor> wt;
+    for (int64_t l = 0; l <= layers; ++l) {
+      wt.push_back(p[l < layers ? m.layer_at(l) : m.head_at()].transpose(-1, -2).contiguous());
+    }
+    std::vector<BlockKernels> full, tail;
+    for (int64_t l = 0; l <= layers; ++l) {
+      const int64_t o = l < layers ? H : D, k = m.layer_in(l);
+      full.push_back(KernelsFor(o, k, kBlock));
+      tail.push_back(R % kBlock != 0 ? KernelsFor(o, k, R % kBlock) : BlockKernels{});
+    }
+    std::vector<float> z(static_cast<size_t>(kBlock * H)), fn_a(feature_norm ? static_cast<size_t>(kBlock * m.in) : 0);
+    float *ps = stats.data_ptr<float>(), *pacts = acts.data_ptr<float>(), *pouts = outs.data_ptr<float>();
+    for (int64_t g = 0; g < G; ++g) {
+      for (int64_t r0 = 0; r0 < R; r0 += kBlock) {
+        const int64_t n = std::min(kBlock, R - r0), row = g * R + r0;
+        const float* cur = x.data_ptr<float>() + row * m.in;
+        if (feature_norm) {
+          float* out0 = h0.data_ptr<float>() + row * m.in;
+          ForwardRows(cur, p[0].data_ptr<float>() + g * m.in, p[1].data_ptr<float>() + g * m.in, n, n, m.in,
+                      NormAct::kNone, out0, fn_a.data(), ps + row, ps + rows + row);
+          cur = out0;
+        }
+        for (int64_t l = 0; l < layers; ++l) {
+          const size_t at = m.layer_at(l);
+          const int64_t k = m.layer_in(l);
+          (n == kBlock ? full : tail)[l].z(wt[l].data_ptr<float>() + g * k * H, cur, z.data());
+          ZeroUpper();
+          AddBias(z.data(), p[at + 1].data_ptr<float>() + g * H, n, H);
+          float* out = pouts + (l * rows + row) * H;
+          float* st = ps + (l + 1) * 2 * rows;
+          ForwardRows(z.data(), p[at + 2].data_ptr<float>() + g * H, p[at + 3].data_ptr<float>() + g * H, n, n, H, act,
+                      out, pacts + (l * rows + row) * H, st + row, st + rows + row);
+          cur = out;
+        }
+        float* yb = y.data_ptr<float>() + row * D;
+        (n == kBlock ? full : tail)[layers].z(wt[layers].data_ptr<float>() + g * H * D, cur, yb);
+        ZeroUpper();
+        AddBias(yb, p[m.head_at() + 1].data_ptr<float>() + g * D, n, D);
+      }
+    }
+    ctx->saved_data["x"] = x;
+    ctx->saved_data["params"] = p;
+    if (feature_norm) ctx->saved_data["h0"] = h0;
+    ctx->saved_data["stats"] = stats;
+    ctx->saved_data["acts"] = acts;
+    ctx->saved_data["outs"] = outs;
+    ctx->saved_data["feature_norm"] = feature_norm;
+    ctx->saved_data["layers"] = layers;
+    ctx->saved_data["act"] = act_code;
+    ctx->saved_data["x_grad"] = x_in.requires_grad();
+    return y;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    RECORD_FUNCTION("macmappo::mlp_blocks_backward", std::vector<c10::IValue>());
+    const NormAct act = static_cast<NormAct>(ctx->saved_data["act"].toInt());
+    const bool feature_norm = ctx->saved_data["feature_norm"].toBool(), x_grad = ctx->saved_data["x_grad"].toBool();
+    const int64_t layers = ctx->saved_data["layers"].toInt();
+    const torch::Tensor x = ctx->saved_data["x"].toTensor();
+    const std::vector<torch::Tensor> p = ctx->saved_data["params"].toTensorVector();
+    const torch::Tensor stats = ctx->saved_data["stats"].toTensor(), acts = ctx->saved_data["acts"].toTensor();
+    const torch::Tensor outs = ctx->saved_data["outs"].toTensor();
+    const torch::Tensor h0 = feature_norm ? ctx->saved_data["h0"].toTensor() : torch::Tensor();
+    const torch::Tensor gy = grads[0].contiguous();
+    const MlpLayout m = LayoutOf(x, p, feature_norm, layers);
+    const int64_t G = m.groups, R = m.rows, H = m.hidden, D = m.out, rows = G * R;
+    // gradients: the products' accumulate transposed ([G, K, O], the kernels' C), then turn
+    std::vector<torch::Tensor> g(p.size());
+    std::vector<torch::Tensor> gwt(static_cast<size_t>(layers + 1));
+    for (size_t k = 0; k < p.size(); ++k) g[k] = torch::zeros_like(p[k]);
+    for (int64_t l = 0; l <= layers; ++l) {
+      const int64_t o = l < layers ? H : D;
+      gwt[l] = torch::zeros({G, m.layer_in(l), o});
+    }
+    std::vector<BlockKernels> full, tail;
+    for (int64_t l = 0; l <= layers; ++l) {
+      const int64_t o = l < layers ? H : D, k = m.layer_in(l);
+      full.push_back(KernelsFor(o, k, kBlock));
+      tail.push_back(R % kBlock != 0 ? KernelsFor(o, k, R % kBlock) : BlockKernels{});
+    }
+    torch::Tensor gx = x_grad ? torch::empty_like(x) : torch::Tensor();
+    const int64_t width = std::max(H, m.in);
+    std::vector<float> gh(static_cast<size_t>(kBlock * width)), gz(static_cast<size_t>(kBlock * H));
+    std::vector<float> g0(feature_norm ? static_cast<size_t>(kBlock * m.in) : 0);
+    const float *ps = stats.data_ptr<float>(), *pacts = acts.data_ptr<float>(), *pouts = outs.data_ptr<float>();
+    const float* px = x.data_ptr<float>();
+    const float* ph0 = feature_norm ? h0.data_ptr<float>() : nullptr;
+    for (int64_t gi = 0; gi < G; ++gi) {
+      for (int64_t r0 = 0; r0 < R; r0 += kBlock) {
+        const int64_t n = std::min(kBlock, R - r0), row = gi * R + r0;
+        const auto& ks = n == kBlock ? full : tail;
+        const auto input_of = [&](int64_t l) -> const float* {
+          if (l > 0) return pouts + ((l - 1) * rows + row) * H;
+          return (feature_norm ? ph0 : px) + row * m.in;
+        };
+        // the head
+        const float* gout = gy.data_ptr<float>() + row * D;
+        AddColumnSums(gout, g[m.head_at() + 1].data_ptr<float>() + gi * D, n, D);
+        ks[layers].gw(gout, input_of(layers), gwt[layers].data_ptr<float>() + gi * H * D);
+        ks[layers].gx(p[m.head_at()].data_ptr<float>() + gi * D * H, gout, gh.data());
+        ZeroUpper();
+        // the layers, last to first: gh holds the gradient of the layer's output
+        for (int64_t l = layers - 1; l >= 0; --l) {
+          const size_t at = m.layer_at(l);
+          const int64_t k = m.layer_in(l);
+          const float* st = ps + (l + 1) * 2 * rows;
+          BackwardRows(gh.data(), pacts + (l * rows + row) * H, st + row, st + rows + row,
+                       p[at + 2].data_ptr<float>() + gi * H, n, n, H, act, gz.data(), g[at + 2].data_ptr<float>() + gi * H,
+                       g[at + 3].data_ptr<float>() + gi * H);
+          AddColumnSums(gz.data(), g[at + 1].data_ptr<float>() + gi * H, n, H);
+          ks[l].gw(gz.data(), input_of(l), gwt[l].data_ptr<float>() + gi * k * H);
+          if (l > 0 || feature_norm || x_grad) ks[l].gx(p[at].data_ptr<float>() + gi * H * k, gz.data(), gh.data());
+          ZeroUpper();
+        }
+        // the input LayerNorm (its activation is none: its input is x itself)
+        float* gxb = x_grad ? gx.data_ptr<float>() + row * m.in : nullptr;
+        if (feature_norm) {
+          BackwardRows(gh.data(), px + row * m.in, ps + row, ps + rows + row,
+                       p[0].data_ptr<float>() + gi * m.in, n, n, m.in, NormAct::kNone, x_grad ? gxb : g0.data(),
+                       g[0].data_ptr<float>() + gi * m.in, g[1].data_ptr<float>() + gi * m.in);
+        } else if (x_grad) {
+          std::copy(gh.data(), gh.data() + n * m.in, gxb);
+        }
+      }
+    }
+    for (int64_t l = 0; l <= layers; ++l) {
+      const size_t at = l < layers ? m.layer_at(l) : m.head_at();
+      g[at] = gwt[l].transpose(-1, -2).contiguous().view(p[at].sizes());
+    }
+    torch::autograd::tensor_list out{gx};
+    out.insert(out.end(), g.begin(), g.end());
+    out.insert(out.end(), {torch::Tensor(), torch::Tensor(), torch::Tensor()});
+    return out;
+  }
+};
+
 }  // namespace
 
 torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const torch::Tensor& b, NormAct act) {
@@ -450,6 +647,54 @@ torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, c
   // no affine: two empty tensors in its place (autograd takes no undefined input)
   const torch::Tensor none = torch::empty({0});
   return DenseFn<false>::apply(x, weight, bias, none, none, static_cast<int64_t>(NormAct::kNone));
+}
+
+}  // namespace macmappo::common
+
+namespace macmappo::common {
+
+torch::Tensor MlpBlocks(const torch::Tensor& x, const std::vector<torch::Tensor>& params, bool feature_norm,
+                        int64_t layers, NormAct act) {
+  const size_t expect = (feature_norm ? 2 : 0) + 4 * static_cast<size_t>(layers) + 2;
+  if (layers < 1 || params.size() != expect) {
+    throw std::invalid_argument("MlpBlocks: " + std::to_string(params.size()) + " parameters for " +
+                                std::to_string(layers) + " layers" + (feature_norm ? " with" : " without") +
+                                " an input LayerNorm (it needs " + std::to_string(expect) + ")");
+  }
+  // each layer checked as DenseActLayerNorm / DenseLinear check theirs, on its input's shape
+  std::vector<int64_t> shape = x.sizes().vec();
+  const size_t first = feature_norm ? 2 : 0;
+  if (feature_norm) {
+    // [K], or [G, K] with grouped weights [G, O, K]
+    std::vector<int64_t> fn = params[first].sizes().slice(0, std::max<int64_t>(0, params[first].dim() - 2)).vec();
+    fn.push_back(x.size(-1));
+    if (params[0].sizes() != c10::IntArrayRef(fn) || params[1].sizes() != params[0].sizes()) {
+      throw std::invalid_argument("MlpBlocks: the input LayerNorm's w, b " + c10::str(params[0].sizes()) + ", " +
+                                  c10::str(params[1].sizes()) + " for x " + c10::str(x.sizes()));
+    }
+  }
+  bool kernels = true;
+  for (int64_t l = 0; l <= layers; ++l) {
+    const size_t at = first + 4 * static_cast<size_t>(l);
+    const torch::Tensor probe = torch::zeros({1}).expand(shape);  // the layer's input shape, no storage
+    if (l < layers) {
+      CheckDenseShapes("MlpBlocks", probe, params[at], params[at + 1], {params[at + 2], params[at + 3]});
+    } else {
+      CheckDenseShapes("MlpBlocks", probe, params[at], params[at + 1], {});
+    }
+    kernels = kernels && BlockKernelsFor(probe, params[at]);
+    shape.back() = params[at].size(-2);
+  }
+  if (!kernels) {  // layer by layer (LibTorch's products where libxsmm has no kernel)
+    torch::Tensor h = feature_norm ? ActLayerNorm(x, params[0], params[1], NormAct::kNone) : x;
+    for (int64_t l = 0; l < layers; ++l) {
+      const size_t at = first + 4 * static_cast<size_t>(l);
+      h = DenseActLayerNorm(h, params[at], params[at + 1], params[at + 2], params[at + 3], act);
+    }
+    const size_t head = first + 4 * static_cast<size_t>(layers);
+    return DenseLinear(h, params[head], params[head + 1]);
+  }
+  return MlpFn::apply(x, at::TensorList(params), feature_norm, layers, static_cast<int64_t>(act));
 }
 
 }  // namespace macmappo::common

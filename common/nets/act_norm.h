@@ -28,7 +28,17 @@ torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& wei
 // for the heads, whose few outputs (a value, a waypoint) LibTorch's GEMM computes slowly.
 torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias);
 
-// Off: DenseActLayerNorm and DenseLinear take LibTorch's products (the path of a CPU libxsmm has
+// A whole MLP as one autograd op: an optional input LayerNorm, `layers` x DenseActLayerNorm, and
+// a DenseLinear head, each 64-row block through every layer while it is in L1 (forward, then
+// backward the same way back), so no layer's output or gradient goes out to memory between
+// layers. params: [input w, input b] (feature_norm), then per layer [weight, bias, w, b], then
+// [head weight, head bias]; x [R, K] with [O, K] weights, or G groups: x [G, R, K] with
+// [G, O, K] weights and [G, O] vectors (the input LayerNorm's [G, K]). Differentiable in x and
+// every parameter.
+torch::Tensor MlpBlocks(const torch::Tensor& x, const std::vector<torch::Tensor>& params, bool feature_norm,
+                        int64_t layers, NormAct act);
+
+// Off: DenseActLayerNorm, DenseLinear and MlpBlocks take LibTorch's products (the path of a CPU libxsmm has
 // no kernels for), process-wide; for tests that compare the two. On by default.
 void UseBlockKernels(bool on);
 

@@ -137,14 +137,25 @@ ActionEval ActorImpl::Evaluate(const torch::Tensor& obs, const torch::Tensor& ac
 }
 
 std::pair<torch::Tensor, torch::Tensor> ActorImpl::HeadOutputs(const torch::Tensor& obs) {
-  const torch::Tensor f = trunk->forward(obs);
-  std::vector<torch::Tensor> outs, stds;
+  // the trunk and the heads (their rows side by side: one head layer) as one op
+  std::vector<torch::Tensor> params;
+  if (trunk->use_feature_norm) params = {trunk->feature_norm->weight, trunk->feature_norm->bias};
+  for (size_t i = 0; i < trunk->linears->size(); ++i) {
+    const auto& linear = trunk->linears[i]->as<torch::nn::Linear>();
+    const auto& norm = trunk->norms[i]->as<torch::nn::LayerNorm>();
+    params.insert(params.end(), {linear->weight, linear->bias, norm->weight, norm->bias});
+  }
+  std::vector<torch::Tensor> weights, biases, stds;
   for (size_t k = 0; k < heads.size(); ++k) {
     const auto& head = outputs[k]->as<torch::nn::Linear>();
-    outs.push_back(DenseLinear(f, head->weight, head->bias));
+    weights.push_back(head->weight);
+    biases.push_back(head->bias);
     if (heads[k].kind == HeadKind::kGaussian) stds.push_back(log_stds[k]);
   }
-  torch::Tensor out = outs.size() == 1 ? outs.front() : torch::cat(outs, 1);
+  params.push_back(weights.size() == 1 ? weights.front() : torch::cat(weights));
+  params.push_back(biases.size() == 1 ? biases.front() : torch::cat(biases));
+  const torch::Tensor out = MlpBlocks(obs, params, trunk->use_feature_norm, static_cast<int64_t>(trunk->linears->size()),
+                                      trunk->relu ? NormAct::kRelu : NormAct::kTanh);
   torch::Tensor log_std = stds.empty() ? torch::zeros({0}) : stds.size() == 1 ? stds.front() : torch::cat(stds);
   return {out, log_std};
 }
@@ -200,18 +211,18 @@ CriticEnsembleImpl::MemberPass CriticEnsembleImpl::ForwardMembers(const torch::T
   return out;
 }
 
-torch::Tensor CriticEnsembleImpl::Run(const torch::Tensor& x_in, const std::vector<torch::Tensor>& params) const {
+torch::Tensor CriticEnsembleImpl::Run(const torch::Tensor& x, const std::vector<torch::Tensor>& params) const {
   const NormAct act = config_.activation == "relu" ? NormAct::kRelu : NormAct::kTanh;
   const size_t lin = config_.feature_norm ? 2 : 0, norms = lin + 2 * static_cast<size_t>(config_.layers);
-  torch::Tensor x = x_in;
-  // each member's rows are one group of the fused activation + LayerNorm (its own affine)
-  if (config_.feature_norm) x = ActLayerNorm(x, params[0], params[1], NormAct::kNone);
+  // every member's rows through the whole MLP as one op (each member a group: its own weights)
+  std::vector<torch::Tensor> mlp;
+  if (config_.feature_norm) mlp = {params[0], params[1]};
   for (int i = 0; i < config_.layers; ++i) {
-    x = DenseActLayerNorm(x, params[lin + 2 * i], params[lin + 2 * i + 1], params[norms + 2 * i],
-                          params[norms + 2 * i + 1], act);
+    mlp.insert(mlp.end(), {params[lin + 2 * i], params[lin + 2 * i + 1], params[norms + 2 * i], params[norms + 2 * i + 1]});
   }
   const size_t v = norms + 2 * static_cast<size_t>(config_.layers);
-  return DenseLinear(x, params[v], params[v + 1]).squeeze(-1);
+  mlp.insert(mlp.end(), {params[v], params[v + 1]});
+  return MlpBlocks(x, mlp, config_.feature_norm, config_.layers, act).squeeze(-1);
 }
 
 std::vector<float> CriticEnsembleImpl::MemberParameters(int m) {

@@ -170,6 +170,54 @@ TEST(DenseActLayerNormFallbackTest, LibTorchsProductsGiveTheSameLayer) {
   EXPECT_LT((grads[0] - grads[1]).abs().max().item<double>(), 5e-5);
 }
 
+// A whole MLP as one op (MlpBlocks) against its layers one by one (DenseActLayerNorm, DenseLinear
+// and the input ActLayerNorm, each already checked against LibTorch above), with the kernels and
+// without: values and every gradient.
+TEST(MlpBlocksTest, TheWholeMlpIsItsLayersOneByOne) {
+  torch::manual_seed(23);
+  for (const bool grouped : {false, true}) {
+    const int64_t g = grouped ? 3 : 1, rows = 130, in = 18, hidden = 64, out = 5;
+    const auto shape = [&](std::vector<int64_t> s) {
+      if (grouped) s.insert(s.begin(), g);
+      return s;
+    };
+    const torch::Tensor x0 = torch::randn(shape({rows, in})), gy = torch::randn(shape({rows, out}));
+    std::vector<torch::Tensor> p0 = {1.0 + 0.2 * torch::randn(shape({in})), 0.2 * torch::randn(shape({in}))};
+    for (int l = 0; l < 2; ++l) {
+      const int64_t k = l == 0 ? in : hidden;
+      p0.insert(p0.end(), {torch::randn(shape({hidden, k})) / std::sqrt(static_cast<double>(k)),
+                           0.2 * torch::randn(shape({hidden})), 1.0 + 0.2 * torch::randn(shape({hidden})),
+                           0.2 * torch::randn(shape({hidden}))});
+    }
+    p0.insert(p0.end(), {torch::randn(shape({out, hidden})) / 8.0, torch::randn(shape({out}))});
+    const auto leaves = [&]() {
+      std::vector<torch::Tensor> p;
+      for (const torch::Tensor& t : p0) p.push_back(t.clone().requires_grad_(true));
+      return p;
+    };
+    std::vector<torch::Tensor> ref = leaves();
+    torch::Tensor xr = x0.clone().requires_grad_(true);
+    torch::Tensor h = ActLayerNorm(xr, ref[0], ref[1], NormAct::kNone);
+    for (int l = 0; l < 2; ++l) h = DenseActLayerNorm(h, ref[2 + 4 * l], ref[3 + 4 * l], ref[4 + 4 * l], ref[5 + 4 * l], NormAct::kTanh);
+    const torch::Tensor yr = DenseLinear(h, ref[10], ref[11]);
+    yr.backward(gy);
+    for (const bool kernels : {true, false}) {
+      UseBlockKernels(kernels);
+      std::vector<torch::Tensor> p = leaves();
+      torch::Tensor x = x0.clone().requires_grad_(true);
+      const torch::Tensor y = MlpBlocks(x, p, true, 2, NormAct::kTanh);
+      y.backward(gy);
+      UseBlockKernels(true);
+      EXPECT_LT((y - yr).abs().max().item<double>(), 5e-5) << "grouped " << grouped << " kernels " << kernels;
+      EXPECT_LT((x.grad() - xr.grad()).abs().max().item<double>(), 5e-5) << "dx";
+      for (size_t k = 0; k < p.size(); ++k) {
+        EXPECT_LT((p[k].grad() - ref[k].grad()).abs().max().item<double>(), 5e-4) << "parameter " << k;
+      }
+    }
+  }
+  EXPECT_THROW(MlpBlocks(torch::randn({4, 3}), {torch::ones({3})}, true, 1, NormAct::kTanh), std::invalid_argument);
+}
+
 TEST(DenseActLayerNormShapeTest, ShapesThatDoNotFitAreRefused) {
   const torch::Tensor x = torch::randn({5, 8});
   const torch::Tensor ones = torch::ones({4}), zeros = torch::zeros({4});
