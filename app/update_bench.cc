@@ -191,8 +191,13 @@ std::string OpKind(const std::string& name, const std::string& backward_node, co
       {"aten::threshold_backward", "activation"},
       // the fused activation + LayerNorm (common/nets/act_norm.h), forward and backward
       {"macmappo::act_layer_norm", "act_layer_norm"}, {"macmappo::act_layer_norm_backward", "act_layer_norm"},
-      // a Linear layer fused with them (DenseActLayerNorm: libxsmm products in row blocks)
-      {"macmappo::dense_act_layer_norm", "dense_layer"}, {"macmappo::dense_act_layer_norm_backward", "dense_layer"}};
+      // dense layers in row blocks (libxsmm products fused with bias, activation and LayerNorm):
+      // one layer, a head, or a network's whole MLP
+      {"macmappo::dense_act_layer_norm", "dense_layer"}, {"macmappo::dense_act_layer_norm_backward", "dense_layer"},
+      {"macmappo::dense_linear", "dense_layer"}, {"macmappo::dense_linear_backward", "dense_layer"},
+      {"macmappo::mlp_blocks", "dense_layer"}, {"macmappo::mlp_blocks_backward", "dense_layer"},
+      // the fused losses
+      {"macmappo::actor_loss", "loss"}, {"macmappo::actor_loss_backward", "loss"}};
   if (scope == "macmappo::optimizer") return "optimizer";
   if (const auto it = by_name.find(name); it != by_name.end()) return it->second;
   if (!backward_node.empty()) {

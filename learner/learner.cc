@@ -236,13 +236,13 @@ struct CriticValues {
   std::vector<float> v_norm;
 };
 
-// Every member of the ensemble on its critic's rows of s_k and s_{k+1} in one forward pass (rows
-// padded to the largest critic's); out[signal] for the value critics (0) and cost critics (1).
+// Every member of the ensemble on its critic's rows of s_k and s_{k+1} (rows padded to the
+// largest critic's); out[signal] for the value critics (0) and cost critics (1).
 std::vector<CriticValues> EvaluateCritics(common::CriticEnsemble& critics, int n_critics,
                                           const std::vector<const std::vector<ValueNorm>*>& norms, bool use_valuenorm,
                                           const std::vector<std::vector<int64_t>>& rows,
                                           const std::vector<torch::Tensor>& in,
-                                          const std::vector<torch::Tensor>& next_in, size_t n) {
+                                          const std::vector<torch::Tensor>& next_in, size_t n, int threads) {
   const int members = critics->members();
   std::vector<CriticValues> out(static_cast<size_t>(members / n_critics));
   for (CriticValues& cv : out) {
@@ -256,24 +256,37 @@ std::vector<CriticValues> EvaluateCritics(common::CriticEnsemble& critics, int n
     if (in[c].defined()) dim = in[c].size(1);
   }
   if (most == 0) return out;
-  torch::NoGradGuard no_grad;
-  torch::Tensor x = torch::zeros({members, 2 * most, dim});
+  // s_k and s_{k+1} as two passes, side by side on two threads where the update has them (the
+  // same two passes with any number of threads, so the same values)
+  torch::Tensor x = torch::zeros({members, most, dim}), next_x = torch::zeros({members, most, dim});
   for (int m = 0; m < members; ++m) {
     const int c = m % n_critics;
     if (rows[c].empty()) continue;
     const int64_t r = static_cast<int64_t>(rows[c].size());
     x[m].narrow(0, 0, r).copy_(in[c]);
-    x[m].narrow(0, most, r).copy_(next_in[c]);
+    next_x[m].narrow(0, 0, r).copy_(next_in[c]);
   }
-  const torch::Tensor v = critics->forward(x).contiguous();
-  const float* pv = v.data_ptr<float>();
+  const auto pass = [&critics](const torch::Tensor& input) {
+    torch::NoGradGuard no_grad;
+    return critics->forward(input).contiguous();
+  };
+  torch::Tensor v, next_v;
+  if (threads > 1) {
+    std::future<torch::Tensor> other = std::async(std::launch::async, pass, std::cref(next_x));
+    v = pass(x);
+    next_v = other.get();
+  } else {
+    v = pass(x);
+    next_v = pass(next_x);
+  }
+  const float *pv = v.data_ptr<float>(), *pn = next_v.data_ptr<float>();
   for (int m = 0; m < members; ++m) {
     const int sig = m / n_critics, c = m % n_critics;
     const ValueNorm& norm = (*norms[sig])[c];
     CriticValues& cv = out[sig];
     for (size_t k = 0; k < rows[c].size(); ++k) {
       const int64_t i = rows[c][k];
-      const double a = pv[m * 2 * most + static_cast<int64_t>(k)], b = pv[m * 2 * most + most + static_cast<int64_t>(k)];
+      const double a = pv[m * most + static_cast<int64_t>(k)], b = pn[m * most + static_cast<int64_t>(k)];
       cv.v_norm[i] = static_cast<float>(a);
       cv.v_raw[i] = use_valuenorm ? norm.Denormalize(a) : a;
       cv.nv_raw[i] = use_valuenorm ? norm.Denormalize(b) : b;
@@ -591,7 +604,7 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   // values before the update, then per-agent gamma^tau GAE of reward (and cost)
   const std::vector<CriticValues> all_values =
       EvaluateCritics(impl_->critics, n_critics, {&value_norms_, &cost_value_norms_}, ppo.use_valuenorm, critic_rows,
-                      critic_in, critic_next_in, flat.size());
+                      critic_in, critic_next_in, flat.size(), config_.update_threads);
   const CriticValues& values = all_values[0];
   std::vector<double> adv(flat.size()), ret(flat.size());
   TrajectoryGae(trajs, values, ppo, [](const common::MacroTransition& t) { return t.reward; }, adv, ret);

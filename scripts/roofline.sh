@@ -3,6 +3,8 @@
 # `macmappo bench update --updates N --json` per config, written with its command to
 # docs/data/update_roofline.json. Run it alone on the machine.
 #   bash scripts/roofline.sh [--updates N] [--out FILE]
+# MACMAPPO_BIN=FILE runs another build; MACMAPPO_BIN_COMMIT=C then names its commit in the file
+# (default: this checkout's HEAD, which is that build's only for build/bin/macmappo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 updates=10
@@ -25,7 +27,7 @@ for c in macro primitive; do
   python3 -c 'import json,sys; print(json.dumps({"command": "macmappo " + sys.argv[1], "result": json.loads(sys.argv[2])}))' \
     "$cmd" "$("$bin" $cmd 2> /dev/null | grep '^{' | tail -1)" >> "$tmp"
 done
-python3 - "$tmp" "$out" "$(git rev-parse --short HEAD 2>/dev/null || echo nogit)" <<'PY'
+python3 - "$tmp" "$out" "${MACMAPPO_BIN_COMMIT:-$(git rev-parse --short HEAD 2>/dev/null || echo nogit)}" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
 json.dump({"script": "bash scripts/roofline.sh", "commit": sys.argv[3], "runs": rows}, open(sys.argv[2], "w"), indent=1)
