@@ -456,72 +456,86 @@ MlpLayout LayoutOf(const torch::Tensor& x, at::TensorList p, bool feature_norm, 
   return m;
 }
 
+// What the forward pass keeps for the backward pass: the input LayerNorm's output, each layer's
+// activation and output, every LayerNorm's row statistics.
+struct MlpSaved {
+  torch::Tensor h0, stats, acts, outs;
+};
+
+// The forward pass; into `saved` (all rows) when given, else through one block's scratch (a
+// pass without gradients: nothing kept, no memory touched beyond the block's).
+torch::Tensor MlpForward(const torch::Tensor& x, const std::vector<torch::Tensor>& p, bool feature_norm, int64_t layers,
+                         NormAct act, MlpSaved* saved) {
+  const MlpLayout m = LayoutOf(x, p, feature_norm, layers);
+  const int64_t G = m.groups, R = m.rows, H = m.hidden, D = m.out, rows = G * R;
+  // S: the rows the buffers hold (all of them, or one block's)
+  const int64_t S = saved != nullptr ? rows : kBlock;
+  torch::Tensor h0 = feature_norm ? torch::empty({S, m.in}) : torch::Tensor();
+  torch::Tensor stats = torch::empty({layers + 1, 2, S});
+  torch::Tensor acts = torch::empty({layers, S, H}), outs = torch::empty({layers, S, H});
+  std::vector<int64_t> shape = x.sizes().vec();
+  shape.back() = D;
+  torch::Tensor y = torch::empty(shape);
+  // W^T per layer and group: the forward kernels' A operands
+  std::vector<torch::Tensor> wt;
+  for (int64_t l = 0; l <= layers; ++l) wt.push_back(p[l < layers ? m.layer_at(l) : m.head_at()].transpose(-1, -2).contiguous());
+  std::vector<BlockKernels> full, tail;
+  for (int64_t l = 0; l <= layers; ++l) {
+    const int64_t o = l < layers ? H : D, k = m.layer_in(l);
+    full.push_back(KernelsFor(o, k, kBlock));
+    tail.push_back(R % kBlock != 0 ? KernelsFor(o, k, R % kBlock) : BlockKernels{});
+  }
+  std::vector<float> z(static_cast<size_t>(kBlock * H)), fn_a(feature_norm ? static_cast<size_t>(kBlock * m.in) : 0);
+  float *ps = stats.data_ptr<float>(), *pacts = acts.data_ptr<float>(), *pouts = outs.data_ptr<float>();
+  float* ph0 = feature_norm ? h0.data_ptr<float>() : nullptr;
+  for (int64_t g = 0; g < G; ++g) {
+    for (int64_t r0 = 0; r0 < R; r0 += kBlock) {
+      const int64_t n = std::min(kBlock, R - r0), row = g * R + r0, at_row = saved != nullptr ? row : 0;
+      const float* cur = x.data_ptr<float>() + row * m.in;
+      if (feature_norm) {
+        float* out0 = ph0 + at_row * m.in;
+        ForwardRows(cur, p[0].data_ptr<float>() + g * m.in, p[1].data_ptr<float>() + g * m.in, n, n, m.in,
+                    NormAct::kNone, out0, fn_a.data(), ps + at_row, ps + S + at_row);
+        cur = out0;
+      }
+      for (int64_t l = 0; l < layers; ++l) {
+        const size_t at = m.layer_at(l);
+        const int64_t k = m.layer_in(l);
+        (n == kBlock ? full : tail)[l].z(wt[l].data_ptr<float>() + g * k * H, cur, z.data());
+        ZeroUpper();
+        AddBias(z.data(), p[at + 1].data_ptr<float>() + g * H, n, H);
+        float* out = pouts + (l * S + at_row) * H;
+        float* st = ps + (l + 1) * 2 * S;
+        ForwardRows(z.data(), p[at + 2].data_ptr<float>() + g * H, p[at + 3].data_ptr<float>() + g * H, n, n, H, act, out,
+                    pacts + (l * S + at_row) * H, st + at_row, st + S + at_row);
+        cur = out;
+      }
+      float* yb = y.data_ptr<float>() + row * D;
+      (n == kBlock ? full : tail)[layers].z(wt[layers].data_ptr<float>() + g * H * D, cur, yb);
+      ZeroUpper();
+      AddBias(yb, p[m.head_at() + 1].data_ptr<float>() + g * D, n, D);
+    }
+  }
+  if (saved != nullptr) *saved = MlpSaved{h0, stats, acts, outs};
+  return y;
+}
+
 class MlpFn : public torch::autograd::Function<MlpFn> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_in, at::TensorList params_in,
                                bool feature_norm, int64_t layers, int64_t act_code) {
     RECORD_FUNCTION("macmappo::mlp_blocks", std::vector<c10::IValue>());  // `bench update`'s op kinds
-    const NormAct act = static_cast<NormAct>(act_code);
     const torch::Tensor x = x_in.contiguous();
     std::vector<torch::Tensor> p;
     for (const torch::Tensor& t : params_in) p.push_back(t.contiguous());
-    const MlpLayout m = LayoutOf(x, p, feature_norm, layers);
-    const int64_t G = m.groups, R = m.rows, H = m.hidden, D = m.out, rows = G * R;
-    // saved for the backward pass: the input LayerNorm's output, each layer's activation and
-    // output, every LayerNorm's row statistics
-    torch::Tensor h0 = feature_norm ? torch::empty({rows, m.in}) : torch::Tensor();
-    torch::Tensor stats = torch::empty({layers + 1, 2, rows});
-    torch::Tensor acts = torch::empty({layers, rows, H}), outs = torch::empty({layers, rows, H});
-    std::vector<int64_t> shape = x.sizes().vec();
-    shape.back() = D;
-    torch::Tensor y = torch::empty(shape);
-    // W^T per layer and group: the forward kernels' A operands
-    std::vector<torch::Tensor> wt;
-    for (int64_t l = 0; l <= layers; ++l) {
-      wt.push_back(p[l < layers ? m.layer_at(l) : m.head_at()].transpose(-1, -2).contiguous());
-    }
-    std::vector<BlockKernels> full, tail;
-    for (int64_t l = 0; l <= layers; ++l) {
-      const int64_t o = l < layers ? H : D, k = m.layer_in(l);
-      full.push_back(KernelsFor(o, k, kBlock));
-      tail.push_back(R % kBlock != 0 ? KernelsFor(o, k, R % kBlock) : BlockKernels{});
-    }
-    std::vector<float> z(static_cast<size_t>(kBlock * H)), fn_a(feature_norm ? static_cast<size_t>(kBlock * m.in) : 0);
-    float *ps = stats.data_ptr<float>(), *pacts = acts.data_ptr<float>(), *pouts = outs.data_ptr<float>();
-    for (int64_t g = 0; g < G; ++g) {
-      for (int64_t r0 = 0; r0 < R; r0 += kBlock) {
-        const int64_t n = std::min(kBlock, R - r0), row = g * R + r0;
-        const float* cur = x.data_ptr<float>() + row * m.in;
-        if (feature_norm) {
-          float* out0 = h0.data_ptr<float>() + row * m.in;
-          ForwardRows(cur, p[0].data_ptr<float>() + g * m.in, p[1].data_ptr<float>() + g * m.in, n, n, m.in,
-                      NormAct::kNone, out0, fn_a.data(), ps + row, ps + rows + row);
-          cur = out0;
-        }
-        for (int64_t l = 0; l < layers; ++l) {
-          const size_t at = m.layer_at(l);
-          const int64_t k = m.layer_in(l);
-          (n == kBlock ? full : tail)[l].z(wt[l].data_ptr<float>() + g * k * H, cur, z.data());
-          ZeroUpper();
-          AddBias(z.data(), p[at + 1].data_ptr<float>() + g * H, n, H);
-          float* out = pouts + (l * rows + row) * H;
-          float* st = ps + (l + 1) * 2 * rows;
-          ForwardRows(z.data(), p[at + 2].data_ptr<float>() + g * H, p[at + 3].data_ptr<float>() + g * H, n, n, H, act,
-                      out, pacts + (l * rows + row) * H, st + row, st + rows + row);
-          cur = out;
-        }
-        float* yb = y.data_ptr<float>() + row * D;
-        (n == kBlock ? full : tail)[layers].z(wt[layers].data_ptr<float>() + g * H * D, cur, yb);
-        ZeroUpper();
-        AddBias(yb, p[m.head_at() + 1].data_ptr<float>() + g * D, n, D);
-      }
-    }
+    MlpSaved saved;
+    torch::Tensor y = MlpForward(x, p, feature_norm, layers, static_cast<NormAct>(act_code), &saved);
     ctx->saved_data["x"] = x;
     ctx->saved_data["params"] = p;
-    if (feature_norm) ctx->saved_data["h0"] = h0;
-    ctx->saved_data["stats"] = stats;
-    ctx->saved_data["acts"] = acts;
-    ctx->saved_data["outs"] = outs;
+    if (feature_norm) ctx->saved_data["h0"] = saved.h0;
+    ctx->saved_data["stats"] = saved.stats;
+    ctx->saved_data["acts"] = saved.acts;
+    ctx->saved_data["outs"] = saved.outs;
     ctx->saved_data["feature_norm"] = feature_norm;
     ctx->saved_data["layers"] = layers;
     ctx->saved_data["act"] = act_code;
@@ -693,6 +707,12 @@ torch::Tensor MlpBlocks(const torch::Tensor& x, const std::vector<torch::Tensor>
     }
     const size_t head = first + 4 * static_cast<size_t>(layers);
     return DenseLinear(h, params[head], params[head + 1]);
+  }
+  if (!torch::GradMode::is_enabled()) {  // no gradient wanted: the forward pass alone, nothing kept
+    RECORD_FUNCTION("macmappo::mlp_blocks", std::vector<c10::IValue>());
+    std::vector<torch::Tensor> p;
+    for (const torch::Tensor& t : params) p.push_back(t.contiguous());
+    return MlpForward(x.contiguous(), p, feature_norm, layers, act, nullptr);
   }
   return MlpFn::apply(x, at::TensorList(params), feature_norm, layers, static_cast<int64_t>(act));
 }

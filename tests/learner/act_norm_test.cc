@@ -207,6 +207,11 @@ TEST(MlpBlocksTest, TheWholeMlpIsItsLayersOneByOne) {
       torch::Tensor x = x0.clone().requires_grad_(true);
       const torch::Tensor y = MlpBlocks(x, p, true, 2, NormAct::kTanh);
       y.backward(gy);
+      {
+        // without gradients: the forward pass alone, the same values
+        torch::NoGradGuard no_grad;
+        EXPECT_TRUE(torch::equal(MlpBlocks(x0, p0, true, 2, NormAct::kTanh), y.detach())) << "no-grad pass";
+      }
       UseBlockKernels(true);
       EXPECT_LT((y - yr).abs().max().item<double>(), 5e-5) << "grouped " << grouped << " kernels " << kernels;
       EXPECT_LT((x.grad() - xr.grad()).abs().max().item<double>(), 5e-5) << "dx";
