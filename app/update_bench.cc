@@ -24,6 +24,7 @@
 #include "actor/worker/rollout_worker.h"
 #include "app/run_common.h"
 #include "app/run_config.h"
+#include "common/nets/act_norm.h"
 #include "learner/group.h"
 #include "learner/learner.h"
 
@@ -358,12 +359,26 @@ int RunUpdateBench(const UpdateBenchFlags& f) {
     pl.Update();  // warm-up
     fill(pl);
     namespace prof = torch::autograd::profiler;
+    // the fused dense ops clock their own products and row loops (the profiler sees one op)
+    common::TimeBlocks(true);
+    common::TakeBlockTimes();
     prof::enableProfilerLegacy(torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU));
     const Clock::time_point t0 = Clock::now();
     pl.Update();
     const double profiled_s = Since(t0);
     std::map<std::string, std::pair<double, int64_t>> by_name;
-    const std::map<std::string, double> kinds = SplitByKind(prof::disableProfilerLegacy(), by_name);
+    std::map<std::string, double> kinds = SplitByKind(prof::disableProfilerLegacy(), by_name);
+    const common::BlockTimes inside = common::TakeBlockTimes();
+    common::TimeBlocks(false);
+    // inside the dense ops: their products are matmul, their activation + LayerNorm rows
+    // act_layer_norm; the rest of their time (bias, bookkeeping) stays dense_layer
+    if (kinds.count("dense_layer") != 0) {
+      const double moved = std::min(kinds["dense_layer"], inside.matmul_s + inside.rows_s);
+      const double share = inside.matmul_s + inside.rows_s > 0 ? moved / (inside.matmul_s + inside.rows_s) : 0.0;
+      kinds["dense_layer"] -= moved;
+      kinds["matmul"] += inside.matmul_s * share;
+      kinds["act_layer_norm"] += inside.rows_s * share;
+    }
     double sum = 0;
     for (const auto& [k, s] : kinds) sum += s;
     nlohmann::json split;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
@@ -269,6 +270,22 @@ inline void ZeroUpper() {
   if (kHasAvx) ZeroUpperAvx();
 }
 
+// `bench update`'s split of the dense ops: when on, each product and each row loop is clocked
+std::atomic<bool> g_time_blocks{false};
+std::atomic<double> g_matmul_s{0.0}, g_rows_s{0.0};
+
+template <typename F>
+MACMAPPO_INLINE void Clocked(std::atomic<double>& total, F&& f) {
+  if (!g_time_blocks.load(std::memory_order_relaxed)) {
+    f();
+    return;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  f();
+  total.fetch_add(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                  std::memory_order_relaxed);
+}
+
 bool Complete(const BlockKernels& k) { return k.z != nullptr && k.gx != nullptr && k.gw != nullptr; }
 
 // The layer's shapes: x [G, R, K] (or [R, K] with G = 1), weight [G, O, K], bias, w, b [G, O].
@@ -308,7 +325,8 @@ class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
         const int64_t n = std::min(kBlock, s.rows - r0), row = g * s.rows + r0;
         // the product goes to the scratch block (then the norm writes y) or straight to y
         float* z = kNorm ? scratch.data() : py + row * s.out;
-        (n == kBlock ? full : tail).z(pwt + g * s.in * s.out, px + row * s.in, z);
+        Clocked(g_matmul_s,
+                [&] { (n == kBlock ? full : tail).z(pwt + g * s.in * s.out, px + row * s.in, z); });
         ZeroUpper();
         for (int64_t r = 0; r < n; ++r) {
           float* zr = z + r * s.out;
@@ -316,9 +334,11 @@ class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
           for (int64_t j = 0; j < s.out; ++j) zr[j] += bg[j];
         }
         if constexpr (kNorm) {
-          ForwardRows(z, w.data_ptr<float>() + g * s.out, b.data_ptr<float>() + g * s.out, n, n, s.out, act,
-                      py + row * s.out, a.data_ptr<float>() + row * s.out, mean.data_ptr<float>() + row,
-                      rstd.data_ptr<float>() + row);
+          Clocked(g_rows_s, [&] {
+            ForwardRows(z, w.data_ptr<float>() + g * s.out, b.data_ptr<float>() + g * s.out, n, n,
+                        s.out, act, py + row * s.out, a.data_ptr<float>() + row * s.out,
+                        mean.data_ptr<float>() + row, rstd.data_ptr<float>() + row);
+          });
         }
       }
     }
@@ -367,9 +387,12 @@ class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
         // the gradient of the product: through the norm and activation, or y's own
         const float* gz = pgy + row * s.out;
         if constexpr (kNorm) {
-          BackwardRows(gz, a.data_ptr<float>() + row * s.out, mean.data_ptr<float>() + row,
-                       rstd.data_ptr<float>() + row, w.data_ptr<float>() + g * s.out, n, n, s.out, act, scratch.data(),
-                       gw.data_ptr<float>() + g * s.out, gb.data_ptr<float>() + g * s.out);
+          Clocked(g_rows_s, [&] {
+            BackwardRows(gz, a.data_ptr<float>() + row * s.out, mean.data_ptr<float>() + row,
+                         rstd.data_ptr<float>() + row, w.data_ptr<float>() + g * s.out, n, n, s.out,
+                         act, scratch.data(), gw.data_ptr<float>() + g * s.out,
+                         gb.data_ptr<float>() + g * s.out);
+          });
           gz = scratch.data();
         }
         for (int64_t r = 0; r < n; ++r) {
@@ -377,8 +400,9 @@ class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
 #pragma omp simd
           for (int64_t j = 0; j < s.out; ++j) gbg[j] += gzr[j];
         }
-        k.gw(gz, px + row * s.in, pgwt + g * s.in * s.out);
-        if (x_grad) k.gx(pweight + g * s.out * s.in, gz, pgx + row * s.in);
+        Clocked(g_matmul_s, [&] { k.gw(gz, px + row * s.in, pgwt + g * s.in * s.out); });
+        if (x_grad)
+          Clocked(g_matmul_s, [&] { k.gx(pweight + g * s.out * s.in, gz, pgx + row * s.in); });
         ZeroUpper();
       }
     }
@@ -494,24 +518,33 @@ torch::Tensor MlpForward(const torch::Tensor& x, const std::vector<torch::Tensor
       const float* cur = x.data_ptr<float>() + row * m.in;
       if (feature_norm) {
         float* out0 = ph0 + at_row * m.in;
-        ForwardRows(cur, p[0].data_ptr<float>() + g * m.in, p[1].data_ptr<float>() + g * m.in, n, n, m.in,
-                    NormAct::kNone, out0, fn_a.data(), ps + at_row, ps + S + at_row);
+        Clocked(g_rows_s, [&] {
+          ForwardRows(cur, p[0].data_ptr<float>() + g * m.in, p[1].data_ptr<float>() + g * m.in, n,
+                      n, m.in, NormAct::kNone, out0, fn_a.data(), ps + at_row, ps + S + at_row);
+        });
         cur = out0;
       }
       for (int64_t l = 0; l < layers; ++l) {
         const size_t at = m.layer_at(l);
         const int64_t k = m.layer_in(l);
-        (n == kBlock ? full : tail)[l].z(wt[l].data_ptr<float>() + g * k * H, cur, z.data());
+        Clocked(g_matmul_s, [&] {
+          (n == kBlock ? full : tail)[l].z(wt[l].data_ptr<float>() + g * k * H, cur, z.data());
+        });
         ZeroUpper();
         AddBias(z.data(), p[at + 1].data_ptr<float>() + g * H, n, H);
         float* out = pouts + (l * S + at_row) * H;
         float* st = ps + (l + 1) * 2 * S;
-        ForwardRows(z.data(), p[at + 2].data_ptr<float>() + g * H, p[at + 3].data_ptr<float>() + g * H, n, n, H, act, out,
-                    pacts + (l * S + at_row) * H, st + at_row, st + S + at_row);
+        Clocked(g_rows_s, [&] {
+          ForwardRows(z.data(), p[at + 2].data_ptr<float>() + g * H,
+                      p[at + 3].data_ptr<float>() + g * H, n, n, H, act, out,
+                      pacts + (l * S + at_row) * H, st + at_row, st + S + at_row);
+        });
         cur = out;
       }
       float* yb = y.data_ptr<float>() + row * D;
-      (n == kBlock ? full : tail)[layers].z(wt[layers].data_ptr<float>() + g * H * D, cur, yb);
+      Clocked(g_matmul_s, [&] {
+        (n == kBlock ? full : tail)[layers].z(wt[layers].data_ptr<float>() + g * H * D, cur, yb);
+      });
       ZeroUpper();
       AddBias(yb, p[m.head_at() + 1].data_ptr<float>() + g * D, n, D);
     }
@@ -589,28 +622,41 @@ class MlpFn : public torch::autograd::Function<MlpFn> {
         // the head
         const float* gout = gy.data_ptr<float>() + row * D;
         AddColumnSums(gout, g[m.head_at() + 1].data_ptr<float>() + gi * D, n, D);
-        ks[layers].gw(gout, input_of(layers), gwt[layers].data_ptr<float>() + gi * H * D);
-        ks[layers].gx(p[m.head_at()].data_ptr<float>() + gi * D * H, gout, gh.data());
+        Clocked(g_matmul_s, [&] {
+          ks[layers].gw(gout, input_of(layers), gwt[layers].data_ptr<float>() + gi * H * D);
+        });
+        Clocked(g_matmul_s, [&] {
+          ks[layers].gx(p[m.head_at()].data_ptr<float>() + gi * D * H, gout, gh.data());
+        });
         ZeroUpper();
         // the layers, last to first: gh holds the gradient of the layer's output
         for (int64_t l = layers - 1; l >= 0; --l) {
           const size_t at = m.layer_at(l);
           const int64_t k = m.layer_in(l);
           const float* st = ps + (l + 1) * 2 * rows;
-          BackwardRows(gh.data(), pacts + (l * rows + row) * H, st + row, st + rows + row,
-                       p[at + 2].data_ptr<float>() + gi * H, n, n, H, act, gz.data(), g[at + 2].data_ptr<float>() + gi * H,
-                       g[at + 3].data_ptr<float>() + gi * H);
+          Clocked(g_rows_s, [&] {
+            BackwardRows(gh.data(), pacts + (l * rows + row) * H, st + row, st + rows + row,
+                         p[at + 2].data_ptr<float>() + gi * H, n, n, H, act, gz.data(),
+                         g[at + 2].data_ptr<float>() + gi * H,
+                         g[at + 3].data_ptr<float>() + gi * H);
+          });
           AddColumnSums(gz.data(), g[at + 1].data_ptr<float>() + gi * H, n, H);
-          ks[l].gw(gz.data(), input_of(l), gwt[l].data_ptr<float>() + gi * k * H);
-          if (l > 0 || feature_norm || x_grad) ks[l].gx(p[at].data_ptr<float>() + gi * H * k, gz.data(), gh.data());
+          Clocked(g_matmul_s,
+                  [&] { ks[l].gw(gz.data(), input_of(l), gwt[l].data_ptr<float>() + gi * k * H); });
+          if (l > 0 || feature_norm || x_grad)
+            Clocked(g_matmul_s,
+                    [&] { ks[l].gx(p[at].data_ptr<float>() + gi * H * k, gz.data(), gh.data()); });
           ZeroUpper();
         }
         // the input LayerNorm (its activation is none: its input is x itself)
         float* gxb = x_grad ? gx.data_ptr<float>() + row * m.in : nullptr;
         if (feature_norm) {
-          BackwardRows(gh.data(), px + row * m.in, ps + row, ps + rows + row,
-                       p[0].data_ptr<float>() + gi * m.in, n, n, m.in, NormAct::kNone, x_grad ? gxb : g0.data(),
-                       g[0].data_ptr<float>() + gi * m.in, g[1].data_ptr<float>() + gi * m.in);
+          Clocked(g_rows_s, [&] {
+            BackwardRows(gh.data(), px + row * m.in, ps + row, ps + rows + row,
+                         p[0].data_ptr<float>() + gi * m.in, n, n, m.in, NormAct::kNone,
+                         x_grad ? gxb : g0.data(), g[0].data_ptr<float>() + gi * m.in,
+                         g[1].data_ptr<float>() + gi * m.in);
+          });
         } else if (x_grad) {
           std::copy(gh.data(), gh.data() + n * m.in, gxb);
         }
@@ -647,6 +693,13 @@ torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& wei
   CheckDenseShapes("DenseActLayerNorm", x, weight, bias, {w, b});
   if (!BlockKernelsFor(x, weight)) return ActLayerNorm(DenseLinear(x, weight, bias), w, b, act);
   return DenseFn<true>::apply(x, weight, bias, w, b, static_cast<int64_t>(act));
+}
+
+void TimeBlocks(bool on) { g_time_blocks.store(on, std::memory_order_relaxed); }
+
+BlockTimes TakeBlockTimes() {
+  return {g_matmul_s.exchange(0.0, std::memory_order_relaxed),
+          g_rows_s.exchange(0.0, std::memory_order_relaxed)};
 }
 
 void UseBlockKernels(bool on) { g_block_kernels.store(on, std::memory_order_relaxed); }

@@ -38,6 +38,15 @@ torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, c
 torch::Tensor MlpBlocks(const torch::Tensor& x, const std::vector<torch::Tensor>& params, bool feature_norm,
                         int64_t layers, NormAct act);
 
+// `bench update`'s split of the dense ops (off by default): while on, the dense ops clock their
+// products (libxsmm kernels) and their activation + LayerNorm row loops; TakeBlockTimes returns
+// the seconds since its last call, process-wide.
+struct BlockTimes {
+  double matmul_s = 0.0, rows_s = 0.0;
+};
+void TimeBlocks(bool on);
+BlockTimes TakeBlockTimes();
+
 // Off: DenseActLayerNorm, DenseLinear and MlpBlocks take LibTorch's products (the path of a CPU libxsmm has
 // no kernels for), process-wide; for tests that compare the two. On by default.
 void UseBlockKernels(bool on);
