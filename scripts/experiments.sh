@@ -129,6 +129,42 @@ LONG_HORIZON=(
   "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
   "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr=7e-4 critic_lr=7e-4|1"
   "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_mapping=absolute waypoint_scale=1|1"
+  # session 16: the macro config's update schedule (constant batches instead of the growing one, the
+  # primitive winner's learning rate, more epochs), against as many primitive variants
+  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|batch_size_end=0|1"
+  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|batch_size=3200 batch_size_end=0|1"
+  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|lr=1e-3 critic_lr=1e-3|1"
+  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|ppo_epochs=15|1"
+  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0|1"
+  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|batch_size=9600 batch_size_end=0|1"
+  # a stiffer waypoint controller: pd_kp=20 pd_kd=1.5 makes the linearized PD loop deadbeat (both
+  # poles at 0 with MPE's damping 0.25, sensitivity 5, dt 0.1), kp=10 kd=1.25 and kp=6 kd=1 between
+  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|pd_kp=20 pd_kd=1.5|1"
+  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|pd_kp=10 pd_kd=1.25|1"
+  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|pd_kp=6 pd_kd=1|1"
+  # exploration noise: a waypoint's noise is held for 5 steps
+  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|entropy_coef=0|1"
+  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1|1"
+  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|gamma=0.95|1"
+  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1.5|1"
+  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|log_std_init=-2|1"
+  # the PD loop whose rest point (pos + 0.3 vel with MPE's damping) reaches the waypoint in one step
+  # in the linear region (kp=5 kd=1.5: poles 0 and 0.75, no overshoot), with the lower initial noise
+  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5|1"
+  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 waypoint_radius=1|1"
+  # the deadbeat loop with the lower initial noise (kp=20 starts braking 0.2 before the waypoint at
+  # full speed, near the time-optimal arrival), with the 0.5 and 1.0 waypoint radii
+  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=20 pd_kd=1.5|1"
+  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1|1"
+  # the rest-point loop with waypoints up to 1 away: full force until the rest point nears the waypoint
+  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1|1"
+  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75|1"
+  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128|1"
+  # quadratic waypoints (waypoint_mapping=relative_quadratic, new this session): far waypoints for
+  # the approach, fine ones near the agent
+  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
+  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5|1"
+  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
   "spread_n6_50_primitive_g0.9|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.9|1"

@@ -89,6 +89,11 @@ std::vector<float> ScriptedPolicy::Act(const macro::MacroEnv& env, int agent) {
       } else {
         ax = (goal.x - pos.x) / mc.waypoint_radius;
         ay = (goal.y - pos.y) / mc.waypoint_radius;
+        if (mc.waypoint_mapping == macro::WaypointMapping::kRelativeQuadratic) {
+          // the inverse of a |a|
+          ax = std::copysign(std::sqrt(std::abs(ax)), ax);
+          ay = std::copysign(std::sqrt(std::abs(ay)), ay);
+        }
       }
       a.push_back(static_cast<float>(std::clamp(ax, -1.0, 1.0)));
       a.push_back(static_cast<float>(std::clamp(ay, -1.0, 1.0)));

@@ -19,6 +19,18 @@ const char* ControllerName(ControllerKind k) {
   return "?";
 }
 
+const char* WaypointMappingName(WaypointMapping m) {
+  switch (m) {
+    case WaypointMapping::kAbsolute:
+      return "absolute";
+    case WaypointMapping::kRelative:
+      return "relative";
+    case WaypointMapping::kRelativeQuadratic:
+      return "relative_quadratic";
+  }
+  return "?";
+}
+
 const char* ObserveExtraName(ObserveExtra e) {
   switch (e) {
     case ObserveExtra::kOff:
@@ -65,7 +77,7 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
   const auto b = [](bool x) { return std::string(x ? "true" : "false"); };
   return {{"mode", c.primitive ? "primitive" : "macro"},
           {"controller", ControllerName(c.controller)},
-          {"waypoint_mapping", c.waypoint_mapping == WaypointMapping::kAbsolute ? "absolute" : "relative"},
+          {"waypoint_mapping", WaypointMappingName(c.waypoint_mapping)},
           {"waypoint_scale", num(c.waypoint_scale)},
           {"waypoint_radius", num(c.waypoint_radius)},
           {"reach_tolerance", num(c.reach_tolerance)},
@@ -153,9 +165,10 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
                      : s == "greedy_discrete" ? ControllerKind::kGreedyDiscrete
                                               : ControllerKind::kPdContinuous;
     } else if (k == "waypoint_mapping") {
-      c.waypoint_mapping = ParseChoice(k, v, {"absolute", "relative"}) == "absolute"
-                               ? WaypointMapping::kAbsolute
-                               : WaypointMapping::kRelative;
+      const std::string s = ParseChoice(k, v, {"absolute", "relative", "relative_quadratic"});
+      c.waypoint_mapping = s == "absolute"   ? WaypointMapping::kAbsolute
+                           : s == "relative" ? WaypointMapping::kRelative
+                                             : WaypointMapping::kRelativeQuadratic;
     } else if (k == "waypoint_scale") {
       c.waypoint_scale = ParseDouble(k, v, 1e-6, 1e6);
     } else if (k == "waypoint_radius") {

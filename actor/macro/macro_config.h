@@ -15,6 +15,10 @@ enum class ControllerKind { kAxisAlternating, kGreedyDiscrete, kPdContinuous };
 enum class WaypointMapping {
   kAbsolute,  // target = waypoint_scale * a (the arena is [-1, 1]^2)
   kRelative,  // target = current position + waypoint_radius * a
+  // target = current position + waypoint_radius * a |a| (per axis): as far as `relative` at the
+  // edges, four times finer near the agent at a = 0.5 (a fast approach with far waypoints and fine
+  // placement without a noisier action)
+  kRelativeQuadratic,
 };
 
 // Who sees an observation extra (observe_waypoints, observe_time).
@@ -105,5 +109,6 @@ const std::vector<std::string>& MacroKeys();
 // Names used by the CLI and configs.
 const char* ControllerName(ControllerKind k);
 const char* ObserveExtraName(ObserveExtra e);  // off, on, critic
+const char* WaypointMappingName(WaypointMapping m);  // absolute, relative, relative_quadratic
 
 }  // namespace macmappo::actor::macro

@@ -278,8 +278,11 @@ void MacroEnv::SetAction(int agent, std::span<const float> action, float log_pro
       const double ay = std::clamp(static_cast<double>(action[k + 1]), -1.0, 1.0);
       if (config_.waypoint_mapping == WaypointMapping::kAbsolute) {
         m.target = Vec2{config_.waypoint_scale * ax, config_.waypoint_scale * ay};
-      } else {
+      } else if (config_.waypoint_mapping == WaypointMapping::kRelative) {
         m.target = Vec2{pos.x + config_.waypoint_radius * ax, pos.y + config_.waypoint_radius * ay};
+      } else {
+        m.target = Vec2{pos.x + config_.waypoint_radius * ax * std::abs(ax),
+                        pos.y + config_.waypoint_radius * ay * std::abs(ay)};
       }
     } else if (h.meaning == "duration") {
       // cap = 1 + round((d + 1) / 2 (max_macro_steps - 1)), in [1, max_macro_steps]

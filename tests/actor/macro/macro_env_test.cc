@@ -810,6 +810,44 @@ TEST(MacroEnvTest, WaypointsAreClippedAndMapped) {
   EXPECT_EQ(out[0].action, (std::vector<float>{7.0f, -3.0f})) << "raw action is recorded";
 }
 
+TEST(MacroEnvTest, RelativeWaypointsMapLinearlyOrQuadratically) {
+  // a = (0.5, -1) (and 3 clipped to 1) from the agent's position, waypoint_radius 0.8: relative
+  // gives an offset of 0.8 a, relative_quadratic 0.8 a |a|: (0.2, -0.8)
+  for (const char* mapping : {"relative", "relative_quadratic"}) {
+    MacroConfig c;
+    common::KeyValues kv = {{"waypoint_mapping", mapping}, {"waypoint_radius", "0.8"}};
+    ApplyMacroOverrides(kv, c);
+    EXPECT_STREQ(WaypointMappingName(c.waypoint_mapping), mapping);
+    for (const auto& [ax, ay] : std::vector<std::pair<float, float>>{{0.5f, -1.0f}, {-0.25f, 3.0f}}) {
+      // agents 1 and 2 stay (a = 0: reached at once), so Advance returns after one step with
+      // agent 0's macro-action still running
+      MacroEnv e("simple_spread", Params("simple_spread"), c, 0);
+      const env::Vec2 pos = e.env().state().pos[0];
+      e.SetAction(0, std::vector<float>{ax, ay});
+      e.SetAction(1, std::vector<float>{0.0f, 0.0f});
+      e.SetAction(2, std::vector<float>{0.0f, 0.0f});
+      common::TransitionBatch out;
+      e.Advance(out);
+      const double cx = std::clamp(static_cast<double>(ax), -1.0, 1.0);
+      const double cy = std::clamp(static_cast<double>(ay), -1.0, 1.0);
+      const bool quadratic = std::string(mapping) == "relative_quadratic";
+      const double dx = quadratic ? 0.8 * cx * std::abs(cx) : 0.8 * cx;
+      const double dy = quadratic ? 0.8 * cy * std::abs(cy) : 0.8 * cy;
+      ASSERT_TRUE(e.target(0).has_value());
+      EXPECT_DOUBLE_EQ(e.target(0)->x, pos.x + dx) << mapping << " a=" << ax;
+      EXPECT_DOUBLE_EQ(e.target(0)->y, pos.y + dy) << mapping << " a=" << ay;
+    }
+  }
+  common::KeyValues bad = {{"waypoint_mapping", "cubic"}};
+  MacroConfig c;
+  try {
+    ApplyMacroOverrides(bad, c);
+    FAIL() << "an unknown mapping is accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("relative_quadratic"), std::string::npos) << e.what();
+  }
+}
+
 TEST(MacroEnvTest, CommValueMapsToSymbols) {
   // speaker of simple_speaker_listener: comm-only, dim_c = 3
   MacroConfig c;
@@ -931,9 +969,14 @@ double PlannerTeamReturn(const MacroConfig& config, int episodes) {
       const auto& l = landmarks[assigned[i]];
       std::vector<float> a(2);
       for (int d = 0; d < 2; ++d) {
-        a[d] = config.waypoint_mapping == WaypointMapping::kRelative
-                   ? static_cast<float>((l[d] - o[2 + d]) / config.waypoint_radius)
-                   : static_cast<float>(l[d] / config.waypoint_scale);
+        if (config.waypoint_mapping == WaypointMapping::kAbsolute) {
+          a[d] = static_cast<float>(l[d] / config.waypoint_scale);
+        } else {
+          const double r = (l[d] - o[2 + d]) / config.waypoint_radius;
+          a[d] = static_cast<float>(config.waypoint_mapping == WaypointMapping::kRelative
+                                        ? r
+                                        : std::copysign(std::sqrt(std::abs(r)), r));
+        }
       }
       e.SetAction(i, a);
     }
@@ -950,7 +993,7 @@ double PlannerTeamReturn(const MacroConfig& config, int episodes) {
 TEST(MacroEnvTest, AScriptedPlannerThroughMacroActionsNearlyReachesTheOracle) {
   const double random = -52.39, oracle = -13.23;  // issue 8 anchors (upstream Python MPE)
   for (const char* controller : {"axis_alternating", "pd_continuous"}) {
-    for (const char* mapping : {"absolute", "relative"}) {
+    for (const char* mapping : {"absolute", "relative", "relative_quadratic"}) {
       for (const char* steps : {"5", "10"}) {
         MacroConfig c;
         common::KeyValues kv = {{"controller", controller}, {"waypoint_mapping", mapping}, {"max_macro_steps", steps}};
