@@ -24,14 +24,18 @@ std::map<const Learner*, common::KeyValues>& RunConfigs() {
   return m;
 }
 
-uint64_t Fnv1a(const std::string& bytes) {
-  uint64_t h = 1469598103934665603ULL;
+// FNV-1a 64 (offset basis 14695981039346656037, prime 1099511628211). Checkpoints written before
+// 2026-12-18 hashed from 1469598103934665603 (the basis with its last digit lost); VerifyCheckpoint
+// accepts that legacy value too, so they still load.
+uint64_t Fnv1a(const std::string& bytes, uint64_t basis = 14695981039346656037ULL) {
+  uint64_t h = basis;
   for (unsigned char c : bytes) {
     h ^= c;
     h *= 1099511628211ULL;
   }
   return h;
 }
+constexpr uint64_t kLegacyFnvBasis = 1469598103934665603ULL;
 
 std::string ReadFile(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -254,7 +258,8 @@ std::string VerifyCheckpoint(const std::string& dir) {
       const std::string bytes = ReadFile(d / f);
       const json& e = m.at("files").at(f);
       if (e.at("size").get<size_t>() != bytes.size()) return std::string(f) + " has the wrong size";
-      if (e.at("fnv1a64").get<uint64_t>() != Fnv1a(bytes)) return std::string(f) + " hash mismatch";
+      const uint64_t h = e.at("fnv1a64").get<uint64_t>();
+      if (h != Fnv1a(bytes) && h != Fnv1a(bytes, kLegacyFnvBasis)) return std::string(f) + " hash mismatch";
     }
   } catch (const std::exception& e) {
     return std::string("bad manifest: ") + e.what();

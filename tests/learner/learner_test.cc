@@ -7,6 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <string>
 
 #include "actor/worker/rollout_worker.h"
 #include "learner/checkpoint.h"
@@ -327,6 +330,41 @@ TEST(CheckpointTest, ConstrainedLearnersRestoreCostCriticsAndTheMultiplier) {
   Trained u = TrainSome(1, 5);
   const std::string plain = WriteCheckpoint(*u.learner, (dir / "plain").string(), 1);
   EXPECT_THROW(b.learner->LoadFrom(plain), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+// FNV-1a 64 as published (offset basis 0xcbf29ce484222325), independent of checkpoint.cc
+uint64_t ReferenceFnv1a64(const std::string& bytes) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : bytes) h = (h ^ c) * 0x100000001b3ULL;
+  return h;
+}
+
+TEST(CheckpointTest, ManifestHashesAreStandardFnv1aAndLegacyHashesStillVerify) {
+  EXPECT_EQ(ReferenceFnv1a64("a"), 0xaf63dc4c8601ec8cULL) << "the published test vector";
+  const fs::path dir = fs::temp_directory_path() / ("ckpt_fnv_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Trained a = TrainSome(1, 4);
+  const fs::path path = WriteCheckpoint(*a.learner, dir.string(), 1);
+  const auto read = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  nlohmann::json m = nlohmann::json::parse(read(path / "manifest.json"));
+  for (const char* f : {"model.pt", "state.json"}) {
+    EXPECT_EQ(m["files"][f]["fnv1a64"].get<uint64_t>(), ReferenceFnv1a64(read(path / f))) << f;
+  }
+  // a checkpoint of an earlier build: hashed from the basis 1469598103934665603
+  for (const char* f : {"model.pt", "state.json"}) {
+    uint64_t h = 1469598103934665603ULL;
+    for (unsigned char c : read(path / f)) h = (h ^ c) * 1099511628211ULL;
+    m["files"][f]["fnv1a64"] = h;
+  }
+  std::ofstream(path / "manifest.json") << m.dump();
+  EXPECT_EQ(VerifyCheckpoint(path.string()), "") << "legacy hashes verify";
+  m["files"]["state.json"]["fnv1a64"] = m["files"]["state.json"]["fnv1a64"].get<uint64_t>() ^ 1u;
+  std::ofstream(path / "manifest.json") << m.dump();
+  EXPECT_NE(VerifyCheckpoint(path.string()), "") << "a wrong hash does not";
   fs::remove_all(dir);
 }
 
