@@ -111,60 +111,110 @@ HISTORY=(
   "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=2 pd_kd=1"
 )
 
-# Issue 22's long-horizon tasks (--long-horizon). Each mode of each task gets the same tuning
-# budget: its starting config and three variants, seed 1 each (spread_100 four); the best seed 1
-# is shipped (macro: the best whose realized mean duration is at least 4 steps, what the targets
-# ask) and trained with 3 seeds. The winners replaced the starting configs of spread_100
-# primitive (lr 1e-3, from 7e-4), spread_n6_50 primitive (gamma 0.95, from 0.9) and
-# reference_100 primitive (10 epochs, from 15); the variants below name what they change from
-# the shipped configs, so each reproduces its run.
+# Issue 22's long-horizon tasks (--long-horizon). Sessions 13-14: each mode of each task got its
+# starting config and three variants, seed 1 each (spread_100 four), the best seed 1 shipped (macro:
+# the best whose realized mean duration is at least 4 steps, what the targets ask) and trained with
+# 3 seeds; the winners replaced the starting configs of spread_100 primitive (lr 1e-3, from 7e-4),
+# spread_n6_50 primitive (gamma 0.95, from 0.9) and reference_100 primitive (10 epochs, from 15).
+# Session 16 swept spread_100 again (macro 59 runs, primitive 25: docs/results_long_horizon.md) and
+# shipped 4-step macro-actions (log_std_init=-1, waypoint_radius=0.75) and primitive's annealed
+# learning rate. The variants name what they change from the shipped configs, so each reproduces
+# its run. After training, the shipped spread_100 runs were evaluated on 1,000 episodes:
+#   bash scripts/eval1000.sh runs/long_horizon/spread100_{macro,primitive}/seed_{1,2,3}
 LONG_HORIZON=(
   "spread100_primitive|configs/simple_spread_100_primitive.conf|2000000|"
+  # the config shipped before session 16 (constant learning rate), 3 seeds
+  "spread100_primitive_lrconst|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant"
   "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
-  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|gamma=0.95 lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
-  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=15 lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|observe_waypoints=on|1"
-  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|num_minibatches=2 lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
-  "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_mapping=absolute waypoint_scale=1|1"
+  # the shipped config with waypoints up to 0.5 away (session 16's first 4-step config), 3 seeds
+  "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5"
+  # the config shipped before session 16 (5-step macro-actions, the default initial noise), 3 seeds
+  "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01"
+  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 lr=7e-4 critic_lr=7e-4|1"
+  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8|1"
+  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=15 lr=7e-4 critic_lr=7e-4|1"
+  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 observe_waypoints=on|1"
+  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant num_minibatches=2 lr=7e-4 critic_lr=7e-4|1"
+  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
+  "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4|1"
+  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_mapping=absolute waypoint_scale=1|1"
   # session 16: the macro config's update schedule (constant batches instead of the growing one, the
   # primitive winner's learning rate, more epochs), against as many primitive variants
-  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|batch_size_end=0|1"
-  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|batch_size=3200 batch_size_end=0|1"
-  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|lr=1e-3 critic_lr=1e-3|1"
-  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|ppo_epochs=15|1"
-  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0|1"
-  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|batch_size=9600 batch_size_end=0|1"
+  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size_end=0|1"
+  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=3200 batch_size_end=0|1"
+  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 lr=1e-3 critic_lr=1e-3|1"
+  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 ppo_epochs=15|1"
+  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 avoid_radius=0|1"
+  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=9600 batch_size_end=0|1"
   # a stiffer waypoint controller: pd_kp=20 pd_kd=1.5 makes the linearized PD loop deadbeat (both
   # poles at 0 with MPE's damping 0.25, sensitivity 5, dt 0.1), kp=10 kd=1.25 and kp=6 kd=1 between
-  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|pd_kp=20 pd_kd=1.5|1"
-  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|pd_kp=10 pd_kd=1.25|1"
-  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|pd_kp=6 pd_kd=1|1"
+  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=20 pd_kd=1.5|1"
+  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=10 pd_kd=1.25|1"
+  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=6 pd_kd=1|1"
   # exploration noise: a waypoint's noise is held for 5 steps
-  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|entropy_coef=0|1"
-  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1|1"
-  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|gamma=0.95|1"
-  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1.5|1"
-  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|log_std_init=-2|1"
+  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 entropy_coef=0|1"
+  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1|1"
+  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 gamma=0.95|1"
+  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1.5|1"
+  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-2|1"
   # the PD loop whose rest point (pos + 0.3 vel with MPE's damping) reaches the waypoint in one step
   # in the linear region (kp=5 kd=1.5: poles 0 and 0.75, no overshoot), with the lower initial noise
-  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5|1"
-  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 waypoint_radius=1|1"
+  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5|1"
+  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_radius=1|1"
   # the deadbeat loop with the lower initial noise (kp=20 starts braking 0.2 before the waypoint at
   # full speed, near the time-optimal arrival), with the 0.5 and 1.0 waypoint radii
-  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=20 pd_kd=1.5|1"
-  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1|1"
+  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5|1"
+  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1|1"
   # the rest-point loop with waypoints up to 1 away: full force until the rest point nears the waypoint
-  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1|1"
-  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75|1"
-  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128|1"
+  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1|1"
+  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75|1"
+  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128|1"
   # quadratic waypoints (waypoint_mapping=relative_quadratic, new this session): far waypoints for
   # the approach, fine ones near the agent
-  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
-  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5|1"
-  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
+  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
+  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5|1"
+  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
+  # a learned duration up to 16 steps with a deliberation cost (the lower initial noise): re-plan
+  # while approaching, hold long at the landmark
+  "spread100_macro_ld16_dc0.02|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.02|1"
+  "spread100_macro_ld16_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.03|1"
+  "spread100_macro_ld16_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.05|1"
+  "spread100_macro_ld8_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=8 decision_cost=0.03|1"
+  # annealing (both to 0 at the budget) for the final precision
+  "spread100_macro_lstd-1_lrlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 lr_schedule=linear|1"
+  "spread100_macro_lstd-1_entlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 entropy_schedule=linear|1"
+  "spread100_macro_lstd-1_kp5_r1_lrlin|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 lr_schedule=linear|1"
+  "spread100_macro_lstd-1_m4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.01 log_std_init=-1 max_macro_steps=4 comm_hold_steps=4|1"
+  # ... with reaching hardly ever ending a macro-action early (3 seeds; in evaluation 5 of 75 per
+  # episode still end on reaching the waypoint at rest: the shipped config has reach_tolerance=1e-9)
+  "spread100_macro_m4_rt1e-4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.0001"
+  # 3-seed checks of the shipped config's neighbours (the primitive ones below get as many)
+  "spread100_macro_m4_r0.75|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75"
+  "spread100_macro_m4_kp5_r1|configs/simple_spread_100_macro.conf|2000000|pd_kp=5 pd_kd=1.5 waypoint_radius=1"
+  "spread100_macro_m4_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 gamma=0.95"
+  # constant batches that are whole waves per worker (2 workers x 8 envs x 100 steps = 1,600): the
+  # growing batch's shares (e.g. 1,200 of a 2,400 batch) are not, and with every macro-action 4
+  # steps the envs end their episodes in the same decision round, so each worker handed in whole
+  # waves past its share and the excess aged past max_policy_lag (lag 2-4, 7.5% stale; the
+  # pacing below episode granularity, docs/architecture.md)
+  "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0"
+  "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0"
+  # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
+  # epochs, noise, annealing, width)
+  "spread100_primitive_b3200|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size=3200|1"
+  "spread100_primitive_bgrow|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size_end=9600|1"
+  "spread100_primitive_lr2e-3|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=2e-3 critic_lr=2e-3|1"
+  "spread100_primitive_e5|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=5|1"
+  "spread100_primitive_ent0|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant entropy_coef=0|1"
+  "spread100_primitive_lstd-1|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant log_std_init=-1|1"
+  "spread100_primitive_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=linear|1"
+  "spread100_primitive_entlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant entropy_schedule=linear|1"
+  "spread100_primitive_h128|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant hidden=128|1"
+  "spread100_primitive_g0.95_lr1e-3|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95|1"
+  # 3-seed checks of the primitive config's neighbours (as many as the macro ones)
+  "spread100_primitive_3s_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=linear"
+  "spread100_primitive_3s_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4"
+  "spread100_primitive_3s_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
   "spread_n6_50_primitive_g0.9|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.9|1"

@@ -78,12 +78,20 @@ def one_run(d):
         hit = next((c for c in curve if c[3] >= level), None)
         reach[level] = (hit[0], hit[1]) if hit else (None, None)
     durations = [float(r["macro_duration_mean"]) for r in rows[-10:] if r.get("macro_duration_mean") not in (None, "", "nan")]
+    # the evaluation's realized duration: agent-steps per macro-action of the deterministic policy
+    # (every agent of these scenarios decides macro-actions)
+    agents = int(n) if n else 2
+    eval_duration = ev["length_mean"] * agents / ev["macro_actions_mean"] if ev.get("macro_actions_mean") else float("nan")
+    # 1,000 deterministic episodes (scripts/eval1000.sh) where a claim is near its threshold
+    p1000 = os.path.join(d, "eval1000.json")
+    ev1000 = json.load(open(p1000)) if os.path.exists(p1000) else None
     created = acc.get("created", {}) if isinstance(acc.get("created"), dict) else {}
     last_row = rows[-1]
     return {
         "dir": d, "task": task, "kv": kv, "eval": ev, "acc": acc, "curve": curve, "reach": reach,
         "final": ev[a["metric"] + "_mean"], "score": norm(ev[a["metric"] + "_mean"]),
-        "duration": sum(durations) / len(durations) if durations else float("nan"),
+        "duration": sum(durations) / len(durations) if durations else float("nan"), "eval_duration": eval_duration,
+        "eval1000": ev1000, "score1000": norm(ev1000[a["metric"] + "_mean"]) if ev1000 else None,
         "macro": ev.get("macro_actions_mean", float("nan")), "collisions": ev.get("collisions_mean", float("nan")),
         "rate": float(last_row["env_steps"]) / max(1e-9, float(last_row["wall_s"])), "wall": float(last_row["wall_s"]),
         "env_steps": acc.get("env_steps"), "trained": ev.get("env_steps_trained"),
@@ -125,7 +133,7 @@ def main():
                             "config_hash": config_hash(r["kv"]),
                             "binary_sha256": open(b).read().strip() if os.path.exists(b) else None,
                             "env_steps": r["env_steps"], "wall_s": r["wall"], "macro_duration_mean": r["duration"],
-                            "eval": r["eval"], "eval_curve_columns": ["env_steps_trained", "wall_s", "raw", "normalized"],
+                            "eval": r["eval"], "eval1000": r["eval1000"], "eval_curve_columns": ["env_steps_trained", "wall_s", "raw", "normalized"],
                             "eval_curve": r["curve"]})
     lines = [
         "# Long-horizon tasks: macro-actions of real length vs primitive MAPPO (issue 22)",
@@ -140,23 +148,25 @@ def main():
         "N=6) whose normalized score reaches it: the env steps its weights were trained on, and the run's wall-clock "
         "seconds when its result was logged (the runs had the machine alone, one at a time). Duration = the realized "
         "mean macro-action length in primitive steps (metrics.csv `macro_duration_mean`, mean of the last 10 "
-        "updates). Means over seeds (± std over seeds).",
+        "updates); eval duration = the same for the deterministic evaluation episodes (agent-steps per macro-action: "
+        "reaching a waypoint within reach_tolerance ends a macro-action early, which the deterministic policy does "
+        "more often). Means over seeds (± std over seeds).",
         "",
-        "Tuning budget: per task and mode, the shipped config (3 seeds) and three variants (seed 1 each); a variant that beat "
-        "the shipped config's seed 1 would have been shipped in its place and rerun with 3 seeds.",
+        "Tuning budget: see the notes below (what was tried, and how many runs each mode got per task).",
         "",
         "| experiment | task | mode | seeds | env steps | eval (mean ± std) | normalized (mean ± std) | duration | "
-        "macro-actions / ep | collisions / ep | env steps to 0.7 | s to 0.7 | s to 0.9 | train env steps/s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "eval duration | macro-actions / ep | collisions / ep | env steps to 0.7 | s to 0.7 | s to 0.9 | train env steps/s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     order = sorted(exps, key=lambda n: (exps[n][0]["task"], exps[n][0]["kv"].get("mode"), len(n)))
     for name in order:
         rs = exps[name]
         m, sd = mean_std([r["final"] for r in rs])
         sm, ssd = mean_std([r["score"] for r in rs])
-        lines.append("| %s | %s | %s | %d | %.2fM | %.2f ± %.2f | %.3f ± %.3f | %.2f | %.1f | %.2f | %s | %s | %s | %.0f |" % (
+        lines.append("| %s | %s | %s | %d | %.2fM | %.2f ± %.2f | %.3f ± %.3f | %.2f | %.2f | %.1f | %.2f | %s | %s | %s | %.0f |" % (
             name, rs[0]["task"], rs[0]["kv"].get("mode"), len(rs), mean_std([r["env_steps"] for r in rs])[0] / 1e6,
-            m, sd, sm, ssd, mean_std([r["duration"] for r in rs])[0], mean_std([r["macro"] for r in rs])[0],
+            m, sd, sm, ssd, mean_std([r["duration"] for r in rs])[0], mean_std([r["eval_duration"] for r in rs])[0],
+            mean_std([r["macro"] for r in rs])[0],
             mean_std([r["collisions"] for r in rs])[0], fmt_reach(rs, 0.7, 0, "M"), fmt_reach(rs, 0.7, 1, "s"),
             fmt_reach(rs, 0.9, 1, "s"), mean_std([r["rate"] for r in rs])[0]))
     # issue 22's targets, shipped macro vs shipped primitive per task
@@ -171,8 +181,11 @@ def main():
             continue
         p, q = exps[min(prim, key=len)], exps[min(mac, key=len)]
         dur = mean_std([r["duration"] for r in q])[0]
-        diff = mean_std([r["score"] for r in q])[0] - mean_std([r["score"] for r in p])[0]
-        cells = ["%.2f (%s)" % (dur, "met" if dur >= 4 else "not met"), "%+.3f (%s)" % (diff, "met" if diff >= -0.02 else "not met")]
+        edur = mean_std([r["eval_duration"] for r in q])[0]
+        key, episodes = ("score1000", "1,000") if all(r["score1000"] is not None for r in p + q) else ("score", "100")
+        diff = mean_std([r[key] for r in q])[0] - mean_std([r[key] for r in p])[0]
+        cells = ["%.2f, eval %.2f (%s)" % (dur, edur, "met" if min(dur, edur) >= 4 else "not met"),
+                 "%+.3f, %s episodes per seed (%s)" % (diff, episodes, "met" if diff >= -0.02 else "not met")]
         for k, limit in ((0, 0.5), (1, 0.25)):
             a, b = mean_reach(q, 0.7, k), mean_reach(p, 0.7, k)
             if a is None and b is None:
