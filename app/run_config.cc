@@ -126,27 +126,12 @@ void RunConfig::SetPacing(int workers) {
     server.env_steps_per_version = 0;
     return;
   }
-  // batch_size in env steps (transitions are roughly one per agent per macro-action)
-  const int64_t batch_steps = learner.batch_unit == "env_steps" ? learner.batch_size : learner.batch_size;
-  const int64_t share = (batch_steps + workers - 1) / workers;
-  const int64_t episode = static_cast<int64_t>(params.max_cycles) * server.num_envs_per_worker;
-  server.env_steps_per_version = ((share + episode - 1) / episode) * episode;
-  // A worker's envs start together and (fixed-length episodes) end together: it hands in whole
-  // waves of num_envs x max_cycles env steps, so its share is rounded up to waves. Rounded past the
-  // share, one version gets more than a batch; the excess piles up and is dropped once older than
-  // max_policy_lag. Named, with the largest num_envs whose waves make up the share exactly.
-  if (server.env_steps_per_version > share) {
-    int fit = 0;
-    for (int e = server.num_envs_per_worker; e >= 1 && fit == 0; --e) {
-      if (share % (static_cast<int64_t>(e) * params.max_cycles) == 0) fit = e;
-    }
-    const std::string bigger = "batch_size >= " + std::to_string(episode * workers);
-    spdlog::warn("pacing: each of the {} workers hands in whole waves of {} envs x max_cycles {} = {} env steps, so one "
-                 "policy version gets {} env steps for a batch of {}: the excess ages past max_policy_lag and is "
-                 "dropped as stale (accounting.json); {} keeps every env step",
-                 workers, server.num_envs_per_worker, params.max_cycles, episode, server.env_steps_per_version * workers,
-                 batch_steps, fit > 0 ? "num_envs=" + std::to_string(fit) + " or " + bigger : bigger);
-  }
+  // batch_size in env steps (transitions are roughly one per agent per macro-action). A worker's
+  // envs start together and (fixed-length episodes) end together, so it hands in whole waves of
+  // num_envs x max_cycles env steps, which need not fit the share: the workers pace themselves by
+  // what the learner consumed (worker_process.cc), not by a share per version.
+  const int64_t batch_steps = learner.batch_size;
+  server.env_steps_per_version = (batch_steps + workers - 1) / workers;
 }
 
 }  // namespace macmappo::app

@@ -25,10 +25,10 @@ struct RunConfig {
   common::KeyValues resolved;      // every setting, resolved (saved as RUN_DIR/config.txt)
   common::KeyValues worker;        // the subset workers need
   common::TaskSpec task;           // what workers will report
-  bool pace = true;                // workers pause after their share of a batch per version
+  bool pace = true;                // workers hand in their share of what the learner consumed (worker_process.cc)
 
-  // Sets server.env_steps_per_version for `workers` workers: each one's share of a batch (in env
-  // steps, rounded up to whole episodes per env) when pacing is on, else 0.
+  // Sets server.env_steps_per_version for `workers` workers: each one's share of a batch in env
+  // steps when pacing is on, else 0.
   void SetPacing(int workers);
 };
 

@@ -473,6 +473,7 @@ std::string EncodeConfigReply(const ConfigReplyMessage& m) {
   c->set_base_seed(m.base_seed);
   c->set_env_steps_per_version(m.env_steps_per_version);
   c->set_learner_id(m.learner_id);
+  c->set_pace_workers(m.pace_workers);
   return Serialize(r);
 }
 
@@ -483,9 +484,11 @@ void ToProto(const WeightsMessage& m, pb::WeightsUpdate* w) {
   w->set_eval_round(m.eval_round);
   w->set_eval_episodes(m.eval_episodes);
   w->set_env_steps_per_version(m.env_steps_per_version);
+  w->set_env_steps_consumed(m.env_steps_consumed);
 }
 WeightsMessage FromProto(const pb::WeightsUpdate& w) {
-  return WeightsMessage{w.version(), w.actor_blob(), w.eval_round(), w.eval_episodes(), w.env_steps_per_version()};
+  return WeightsMessage{w.version(),      w.actor_blob(), w.eval_round(), w.eval_episodes(), w.env_steps_per_version(),
+                        w.env_steps_consumed()};
 }
 }  // namespace
 
@@ -534,6 +537,8 @@ std::string DecodeReply(std::string_view bytes, ReplyDecoded& out) {
     c.base_seed = r.config().base_seed();
     c.env_steps_per_version = r.config().env_steps_per_version();
     c.learner_id = r.config().learner_id();
+    c.pace_workers = r.config().pace_workers();
+    if (c.pace_workers < 0) return "pace_workers " + std::to_string(c.pace_workers) + " < 0";
     out.config = std::move(c);
     return "";
   }

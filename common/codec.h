@@ -87,6 +87,7 @@ struct ConfigReplyMessage {
   uint64_t base_seed = 0;
   int64_t env_steps_per_version = 0;
   uint64_t learner_id = 0;
+  int32_t pace_workers = 0;  // see proto ConfigReply
 };
 
 struct HelloMessage {
@@ -103,6 +104,7 @@ struct WeightsMessage {
   uint32_t eval_round = 0;
   uint32_t eval_episodes = 0;
   int64_t env_steps_per_version = 0;  // pacing from this version on (0: keep the ConfigReply's)
+  int64_t env_steps_consumed = 0;     // see proto WeightsUpdate
 };
 
 struct HelloReplyMessage {

@@ -210,6 +210,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         sc.env_steps_per_version > 0
             ? (sc.env_steps_per_version * learner.CurrentBatchSize() + base - 1) / base
             : 0;
+    // what the workers handed in that the learner no longer holds (trained on, or dropped)
+    current.env_steps_consumed = res.env_steps - (sc.learning ? learner.pending_env_steps() : 0);
   };
   make_weights();
 
@@ -273,6 +275,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         r.base_seed = sc.base_seed + static_cast<uint64_t>(rank) * kRankSeedStride;
         r.env_steps_per_version = sc.env_steps_per_version;
         r.learner_id = learner_id;
+        r.pace_workers = std::max(1, sc.expected_workers);
       }
       transport.Reply(common::EncodeConfigReply(r));
       return;

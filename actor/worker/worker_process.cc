@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "actor/cli/overrides.h"
@@ -101,9 +102,16 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   Clock::time_point last_broadcast = Clock::now();
   uint32_t eval_round = hreply->hello->weights.eval_round;
   uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
-  // env steps per version before pausing: the ConfigReply's, then each broadcast's (a growing
-  // batch grows it); 0: unpaced
+  // Pacing: the worker steps while the env steps of training episodes it finished since it joined
+  // are below its 1 / pace_workers of what the learner consumed since then (each broadcast says:
+  // env_steps_consumed) plus one share of the batch (env_steps_per_version: the ConfigReply's,
+  // then each broadcast's, which follows a growing batch; 0: unpaced). Its envs end their
+  // episodes together in waves of num_envs x max_cycles env steps, which need not fit a share:
+  // it stops at the first wave past its allowance, and what the learner did not use yet counts
+  // against the next. (A share per version, rounded up to whole waves, gave a version up to
+  // workers x wave env steps: the excess aged past max_policy_lag and was dropped.)
   int64_t pace_steps = run.env_steps_per_version;
+  const int64_t pace_workers = std::max(1, run.pace_workers);
   const auto follow_pacing = [&](const common::WeightsMessage& w) {
     if (run.env_steps_per_version > 0 && w.env_steps_per_version > 0) pace_steps = w.env_steps_per_version;
   };
@@ -116,8 +124,13 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   std::vector<FinishedEpisode> finished;
   bool stopping = false;
   bool need_register = false;
-  int64_t steps_at_version = 0;   // finished_steps when the current version arrived
   int64_t finished_steps = 0;     // env steps of finished training episodes
+  // pacing bases: the learner's env_steps_consumed and this worker's finished_steps when it
+  // (re)joined; a pause that runs out moves pace_finished_base so that one more share is allowed
+  int64_t pace_consumed_base = hreply->hello->weights.env_steps_consumed;
+  int64_t pace_consumed = pace_consumed_base;
+  int64_t pace_finished_base = 0;
+  const auto pace_allowed = [&] { return (pace_consumed - pace_consumed_base) / pace_workers + pace_steps; };
   bool dropping = false;          // the buffer overflowed since the last successful send
   bool dropping_since_fail = false;  // a send failed since the last successful one
   Clock::time_point last_failed_send{};
@@ -199,7 +212,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       if (msg.weights && msg.weights->version > worker.policy_version()) {
         worker.LoadWeights(common::WeightsBlob::Parse(msg.weights->actor_blob));
         follow_pacing(*msg.weights);
-        steps_at_version = finished_steps;
+        pace_consumed = std::max(pace_consumed, msg.weights->env_steps_consumed);
         ++versions_received;
         if (msg.weights->eval_round > eval_round) {
           eval_round = msg.weights->eval_round;
@@ -246,7 +259,8 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       follow_pacing(h2->hello->weights);
       ++versions_received;
       eval_round = h2->hello->weights.eval_round;
-      steps_at_version = finished_steps;
+      pace_consumed_base = pace_consumed = h2->hello->weights.env_steps_consumed;
+      pace_finished_base = finished_steps;
       paused_since = Clock::time_point{};
       // the new learner accounts from zero
       sent_total = 0;
@@ -256,10 +270,9 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       spdlog::info("worker {}: registered again at version {}", wc.worker_id, worker.policy_version());
     }
 
-    // on-policy pacing: after env_steps_per_version steps of finished episodes on one version,
-    // wait for the next
+    // on-policy pacing: once it handed in its allowance, wait for the learner to consume more
     if (pace_steps > 0 &&
-        finished_steps - steps_at_version >= pace_steps &&
+        finished_steps - pace_finished_base >= pace_allowed() &&
         (paused_since == Clock::time_point{} || Clock::now() - paused_since < std::chrono::seconds(5))) {
       // (a pause longer than 5 s means the learner waits for data that other, missing workers
       // would have sent: go on with one more share rather than deadlock)
@@ -274,7 +287,7 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
     }
 
     if (paused_since != Clock::time_point{} && Clock::now() - paused_since >= std::chrono::seconds(5)) {
-      steps_at_version = finished_steps;
+      pace_finished_base = finished_steps - (pace_allowed() - pace_steps);  // one more share
       if (pauses_ran_out++ == 0) {
         spdlog::warn("worker {}: no new weights 5 s after its share of a batch ({} env steps) on version {}; going "
                      "on (the learner waits for more data than the workers' shares: missing workers?)",

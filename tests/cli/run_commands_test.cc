@@ -39,32 +39,6 @@ TEST(TrainCommandTest, DefaultsTrainMacroMappoOnSimpleSpread) {
   EXPECT_NE(r.output.find("mode=macro\n"), std::string::npos) << r.output;
 }
 
-// Envs that start together end together: 16 envs x 100 steps hand in 1,600 env steps at once,
-// so 2 workers give one policy version 3,200 env steps for a batch of 1,600, and train says so
-// (with 8 envs a worker's wave is its share, and it says nothing).
-TEST(TrainCommandTest, WorkersWhoseWavesOfEpisodesOvershootABatchAreNamed) {
-  const fs::path dir = fs::temp_directory_path() / ("macmappo_wave_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  for (const int envs : {16, 8}) {
-    const fs::path run = dir / std::to_string(envs);
-    const auto r = RunCli("train --workers 2 --run-dir " + run.string() + " num_envs=" + std::to_string(envs) +
-                          " max_cycles=100 batch_size=1600 batch_size_end=0 env_steps=3200");
-    ASSERT_EQ(r.exit_code, 0) << r.output;
-    const size_t at = r.output.find("pacing: each of the 2 workers");
-    if (envs == 16) {
-      ASSERT_NE(at, std::string::npos) << r.output;
-      EXPECT_NE(r.output.find("waves of 16 envs x max_cycles 100 = 1600 env steps, so one policy version gets 3200 "
-                              "env steps for a batch of 1600"),
-                std::string::npos)
-          << r.output;
-      EXPECT_NE(r.output.find("num_envs=8 or batch_size >= 3200 keeps every env step"), std::string::npos) << r.output;
-    } else {
-      EXPECT_EQ(at, std::string::npos) << r.output;
-    }
-  }
-  fs::remove_all(dir);
-}
-
 TEST(TrainCommandTest, BadKeysAndValuesNameTheKey) {
   auto r = RunCli("train --dry-run lerning_rate=3");
   EXPECT_EQ(r.exit_code, 2);

@@ -247,6 +247,13 @@ TEST(CodecTest, ControlMessagesRoundTrip) {
   ASSERT_EQ(DecodeReply(EncodeConfigReply(c), rep), "");
   EXPECT_EQ(rep.config->run_config, c.run_config);
   EXPECT_EQ(rep.config->env_steps_per_version, 400);
+  EXPECT_EQ(rep.config->pace_workers, 0) << "unset";
+  c.pace_workers = 3;
+  ASSERT_EQ(DecodeReply(EncodeConfigReply(c), rep), "");
+  EXPECT_EQ(rep.config->pace_workers, 3);
+  c.pace_workers = -1;
+  EXPECT_NE(DecodeReply(EncodeConfigReply(c), rep).find("pace_workers"), std::string::npos);
+  c.pace_workers = 0;
   HelloReplyMessage hr{true, "", {3, "blob", 2, 5}};
   ASSERT_EQ(DecodeReply(EncodeHelloReply(hr), rep), "");
   EXPECT_EQ(rep.hello->weights.actor_blob, "blob");
@@ -258,6 +265,9 @@ TEST(CodecTest, ControlMessagesRoundTrip) {
   EXPECT_EQ(b.weights->env_steps_per_version, 0) << "unset: the worker keeps the ConfigReply's pacing";
   ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({10, "w", 1, 2, 1200}), b), "");
   EXPECT_EQ(b.weights->env_steps_per_version, 1200);
+  EXPECT_EQ(b.weights->env_steps_consumed, 0);
+  ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({11, "w", 1, 2, 1200, 123456}), b), "");
+  EXPECT_EQ(b.weights->env_steps_consumed, 123456);
   ASSERT_EQ(DecodeBroadcast(EncodeStopBroadcast("budget"), b), "");
   EXPECT_EQ(*b.stop_reason, "budget");
 }

@@ -221,6 +221,45 @@ TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
   fs::remove_all(run);
 }
 
+// Envs that start together end together: 16 envs x 100 steps hand in 1,600 env steps at once, a
+// whole batch, though each of 2 workers' share is 800; and with every macro-action 4 steps long
+// (reaching never ends one) a growing batch's shares (e.g. 1,200 of 2,400) are not whole waves of
+// 8 envs x 100 steps. The workers pace themselves by what the learner consumed (each broadcast's
+// env_steps_consumed), so every version gets about a batch: nothing ages past max_policy_lag, and
+// little is left over at the stop. (A share per version rounded up to whole waves gave the first
+// case 3,200 env steps per version: lag 2.4, 6% stale and 43% unused at the stop of 100,000 env
+// steps; the second a lag of 0.9.)
+TEST(RuntimeTest, WavesOfEpisodesThatDoNotFitAShareArePacedByWhatTheLearnerConsumed) {
+  struct Case {
+    std::string keys;
+    double max_lag;  // mean over updates of the batch's mean policy lag
+  };
+  for (const Case& c : {Case{"num_envs=16 batch_size=1600 batch_size_end=0", 1.5},
+                        Case{"num_envs=8 batch_size=1600 batch_size_end=9600 max_macro_steps=4 reach_tolerance=1e-9 "
+                             "controller=pd_continuous",
+                             0.5}}) {
+    const fs::path run = TempDir("wave_run");
+    PipedChild train(kCli + " train --workers 2 --run-dir " + run.string() + " " + c.keys +
+                     " max_cycles=100 ppo_epochs=1 eval_every_episodes=0 env_steps=100000");
+    ASSERT_EQ(train.Finish(), 0) << train.log();
+    EXPECT_EQ(train.log().find("no new weights 5 s after its share"), std::string::npos) << train.log();
+    std::ifstream in(run / "accounting.json");
+    const json a = json::parse(in);
+    ExpectNothingLost(a);
+    EXPECT_EQ(a.at("total").at("dropped_stale").get<int64_t>(), 0) << c.keys << ": " << a.dump();
+    if (c.keys.find("batch_size_end=0") != std::string::npos) {
+      EXPECT_LE(a.at("total").at("unused_at_stop").get<int64_t>(), 2 * 1600 * 3 / 4)
+          << "at most two batches' transitions (3 agents per 4 env steps at most) left at the stop: " << a.dump();
+    }
+    const std::vector<std::string> lags = MetricsColumn(run, "policy_lag_mean");
+    ASSERT_GE(lags.size(), 10u);
+    double sum = 0;
+    for (const std::string& l : lags) sum += std::stod(l);
+    EXPECT_LE(sum / static_cast<double>(lags.size()), c.max_lag) << c.keys;
+    fs::remove_all(run);
+  }
+}
+
 // A growing batch (batch_size_end): the learner waits for more env steps each update, and each
 // weights broadcast tells the workers their share of the batch now, so a paced worker never sits
 // out the 5-s pause (with the first batch's share it did, every update after the first).
