@@ -128,6 +128,9 @@ LONG_HORIZON=(
   "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
   # the shipped config with waypoints up to 0.5 away (session 16's first 4-step config), 3 seeds
   "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5"
+  # the shipped config as the build of 4ecf490 trained it, with the pacing of a share per version
+  # (rerun with a later build, this entry trains the pacing by consumption like the shipped one)
+  "spread100_macro_pace_before|configs/simple_spread_100_macro.conf|2000000|"
   # the config shipped before session 16 (5-step macro-actions, the default initial noise), 3 seeds
   "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01"
   "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 lr=7e-4 critic_lr=7e-4|1"
