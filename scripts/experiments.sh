@@ -228,15 +228,25 @@ LONG_HORIZON=(
   "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
   "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
+  # the config shipped before session 16 (the default initial noise), 3 seeds
+  "reference100_macro_lstd0|configs/simple_reference_100_macro.conf|2000000|log_std_init=0"
   "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95 ppo_epochs=15|1"
-  "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
+  "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 learned_duration=true max_macro_steps=8|1"
   # (the config trained 15 epochs before the sweep: an "e15" variant was a second run of its seed
   # 1, kept as a measure of run-to-run noise (e15_rerun); e10 won and is shipped)
   "reference100_primitive_e15|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
   "reference100_primitive_e15_rerun|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
-  "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|observe_waypoints=on|1"
+  "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 observe_waypoints=on|1"
   "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2 ppo_epochs=15|1"
-  "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical|1"
+  "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 comm_head=categorical|1"
+  # session 16: spread_100's findings (the lower initial noise, log_std_init=-1: shipped, its 3
+  # seeds are reference100_macro's; with 4-step holds and waypoints up to 0.75)
+  "reference100_macro_lstd-1_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical|1"
+  "reference100_macro_lstd-2|configs/simple_reference_100_macro.conf|2000000|log_std_init=-2|1"
+  # ... the categorical comm head with the lower noise, reaching never ending a macro-action early
+  # (every one 5 steps, in evaluation too), 3 seeds
+  "reference100_macro_lstd-1_catcomm_rt|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical reach_tolerance=1e-9"
+  "reference100_macro_spread16|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 reach_tolerance=1e-9 waypoint_radius=0.75|1"
   # the 25-step comm tasks with the categorical comm head (their primitive runs and the shipped
   # macro ones are docs/results.md's, in docs/data/results_runs.json)
   "reference_macro_catcomm|configs/simple_reference_macro.conf|2000000|comm_head=categorical"
