@@ -251,6 +251,9 @@ LONG_HORIZON=(
   # macro ones are docs/results.md's, in docs/data/results_runs.json)
   "reference_macro_catcomm|configs/simple_reference_macro.conf|2000000|comm_head=categorical"
   "speaker_listener_macro_catcomm|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical"
+  # session 16: with the lower initial noise of the long-horizon findings
+  "reference_macro_catcomm_lstd-1|configs/simple_reference_macro.conf|2000000|comm_head=categorical log_std_init=-1"
+  "speaker_listener_macro_catcomm_lstd-1|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical log_std_init=-1"
 )
 
 [ "$history" -eq 1 ] && EXPERIMENTS+=("${HISTORY[@]}")
