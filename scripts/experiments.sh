@@ -226,6 +226,8 @@ LONG_HORIZON=(
   "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on|1"
   "spread_n6_50_primitive_mb2|configs/simple_spread_n6_50_primitive.conf|2000000|num_minibatches=2 gamma=0.9|1"
   "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
+  # session 16: the lower initial noise of the other tasks' findings
+  "spread_n6_50_macro_lstd-1|configs/simple_spread_n6_50_macro.conf|2000000|log_std_init=-1|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
   "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
   # the config shipped before session 16 (the default initial noise), 3 seeds
