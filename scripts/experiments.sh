@@ -116,7 +116,7 @@ HISTORY=(
 # the best whose realized mean duration is at least 4 steps, what the targets ask) and trained with
 # 3 seeds; the winners replaced the starting configs of spread_100 primitive (lr 1e-3, from 7e-4),
 # spread_n6_50 primitive (gamma 0.95, from 0.9) and reference_100 primitive (10 epochs, from 15).
-# Session 16 swept spread_100 again (macro 59 runs, primitive 25: docs/results_long_horizon.md) and
+# Session 16 swept spread_100 again (macro 62 runs, primitive 25: docs/results_long_horizon.md) and
 # shipped 4-step macro-actions (log_std_init=-1, waypoint_radius=0.75) and primitive's annealed
 # learning rate. The variants name what they change from the shipped configs, so each reproduces
 # its run. After training, the shipped spread_100 runs were evaluated on 1,000 episodes:
