@@ -211,7 +211,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             ? (sc.env_steps_per_version * learner.CurrentBatchSize() + base - 1) / base
             : 0;
     // what the workers handed in that the learner no longer holds (trained on, or dropped)
-    current.env_steps_consumed = res.env_steps - (sc.learning ? learner.pending_env_steps() : 0);
+    current.env_steps_consumed = res.env_steps - learner.pending_env_steps();
   };
   make_weights();
 
