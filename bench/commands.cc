@@ -134,7 +134,7 @@ void RegisterBenchCommands(CLI::App& app, int& exit_code) {
   macro->add_option("--scenario", mf->scenario, "Scenario name")->capture_default_str();
   macro->add_option("--controller", mf->controller, "Low-level controller")
       ->capture_default_str()
-      ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous"}));
+      ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous", "min_time"}));
   macro->add_option("--num-envs", mf->num_envs, "Envs stepped in turn")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));

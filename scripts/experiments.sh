@@ -202,6 +202,15 @@ LONG_HORIZON=(
   # pacing below episode granularity, docs/architecture.md)
   "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0"
   "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0"
+  # session 17: the avoidance push on the shipped 4-step config (collisions are a cost, not in the
+  # score; the push keeps agents off landmarks closer than 2 x size + avoid_radius)
+  "spread100_macro_m4_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0|1"
+  "spread100_macro_m4_avoid0.05|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0.05|1"
+  # session 17: the min_time controller (full force, full braking, stops on the waypoint)
+  "spread100_macro_mt|configs/simple_spread_100_macro.conf|2000000|controller=min_time|1"
+  # ... which lands exactly on its waypoint, so reach_tolerance 1e-9 ended macro-actions early (3.5
+  # steps in training): with reach_tolerance=0 (new: reaching never ends one) every one is 4 steps
+  "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0|1"
   # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
   # epochs, noise, annealing, width)
   "spread100_primitive_b3200|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size=3200|1"

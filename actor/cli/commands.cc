@@ -37,7 +37,7 @@ void RegisterActorCommands(CLI::App& app, int& exit_code) {
       ->check(CLI::IsMember({"random", "scripted"}));
   rollout->add_option("--controller", ro->controller,
                       "Low-level controller (default: axis_alternating)")
-      ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous"}));
+      ->check(CLI::IsMember({"axis_alternating", "greedy_discrete", "pd_continuous", "min_time"}));
   rollout->add_option("--episodes", ro->episodes, "Episodes to run")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000000));

@@ -17,6 +17,42 @@ Vec2 RestPoint(const Vec2& pos, const Vec2& vel, const AgentDynamics& dyn) {
   return {pos.x + vel.x * coast, pos.y + vel.y * coast};
 }
 
+// The avoidance push of pd_continuous and min_time (controller.h), added to (ux, uy).
+void AddAvoidancePush(const Vec2& pos, const Vec2& vel, const AgentDynamics& dyn,
+                      std::span<const Neighbor> neighbors, double radius, double gain, double& ux,
+                      double& uy) {
+  if (radius <= 0.0) return;
+  const Vec2 rest = RestPoint(pos, vel, dyn);
+  for (const Neighbor& n : neighbors) {
+    const Vec2 other = RestPoint(n.pos, n.vel, dyn);
+    const double dx = rest.x - other.x;
+    const double dy = rest.y - other.y;
+    const double d = std::sqrt(dx * dx + dy * dy);
+    const double depth = n.contact + radius - d;
+    if (depth <= 0.0) continue;
+    const double push = gain * depth / radius;
+    if (d > 0.0) {
+      ux += push * dx / d;
+      uy += push * dy / d;
+    } else {
+      ux += push;
+    }
+  }
+}
+
+PrimitiveMove ContinuousMove(double ux, double uy) {
+  PrimitiveMove m;
+  m.continuous = true;
+  const double ax = std::clamp(ux, -1.0, 1.0);
+  const double ay = std::clamp(uy, -1.0, 1.0);
+  m.box[0] = 0.0;
+  m.box[1] = std::max(0.0, -ax);
+  m.box[2] = std::max(0.0, ax);
+  m.box[3] = std::max(0.0, -ay);
+  m.box[4] = std::max(0.0, ay);
+  return m;
+}
+
 }  // namespace
 
 PrimitiveMove AxisAlternatingController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
@@ -68,36 +104,60 @@ PrimitiveMove GreedyDiscreteController::Act(const Vec2& target, const Vec2& pos,
 
 PrimitiveMove PdContinuousController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel,
                                           int, const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const {
-  PrimitiveMove m;
-  m.continuous = true;
   double ux = std::clamp(kp_ * (target.x - pos.x) - kd_ * vel.x, -1.0, 1.0);
   double uy = std::clamp(kp_ * (target.y - pos.y) - kd_ * vel.y, -1.0, 1.0);
-  if (avoid_radius_ > 0.0) {
-    const Vec2 rest = RestPoint(pos, vel, dyn);
-    for (const Neighbor& n : neighbors) {
-      const Vec2 other = RestPoint(n.pos, n.vel, dyn);
-      const double dx = rest.x - other.x;
-      const double dy = rest.y - other.y;
-      const double d = std::sqrt(dx * dx + dy * dy);
-      const double depth = n.contact + avoid_radius_ - d;
-      if (depth <= 0.0) continue;
-      const double push = avoid_gain_ * depth / avoid_radius_;
-      if (d > 0.0) {
-        ux += push * dx / d;
-        uy += push * dy / d;
-      } else {
-        ux += push;
-      }
-    }
+  AddAvoidancePush(pos, vel, dyn, neighbors, avoid_radius_, avoid_gain_, ux, uy);
+  return ContinuousMove(ux, uy);
+}
+
+double MinTimeController::StoppingDistance(double w, const AgentDynamics& dyn) {
+  const double k = 1.0 - dyn.damping;
+  const double c = dyn.dt_s * dyn.sensitivity / dyn.mass;
+  double speed = std::abs(w);
+  double travelled = 0.0;
+  // k < 1 and c > 0: the speed falls by at least c per step once it is above c / k
+  for (int i = 0; i < 100000 && speed > 0.0; ++i) {
+    travelled += dyn.dt_s * speed;
+    const double next = k * speed - c;
+    speed = next > 0.0 ? next : 0.0;
   }
-  const double ax = std::clamp(ux, -1.0, 1.0);
-  const double ay = std::clamp(uy, -1.0, 1.0);
-  m.box[0] = 0.0;
-  m.box[1] = std::max(0.0, -ax);
-  m.box[2] = std::max(0.0, ax);
-  m.box[3] = std::max(0.0, -ay);
-  m.box[4] = std::max(0.0, ay);
-  return m;
+  return w < 0.0 ? -travelled : travelled;
+}
+
+double MinTimeController::StoppingVelocity(double distance, const AgentDynamics& dyn) {
+  const double k = 1.0 - dyn.damping;
+  const double c = dyn.dt_s * dyn.sensitivity / dyn.mass;
+  const double h = dyn.dt_s;
+  const double want = std::abs(distance);
+  // With m more brakes (w_m > 0, k w_m <= c): w_i = k^i w - c (1 - k^i) / (1 - k), and
+  // B(w) = h (sum_i k^i) w - h c / (1 - k) sum_i (1 - k^i), linear in w on that piece.
+  double sum_k = 0.0;    // sum_{i<=m} k^i
+  double k_m = 1.0;      // k^m
+  double w = 0.0;
+  for (int m = 0; m < 10000; ++m) {
+    sum_k += k_m;
+    const double offset = c * ((m + 1) - sum_k) / (1.0 - k);  // c / (1 - k) sum_{i<=m} (1 - k^i)
+    // the piece ends where w_m = c / k: w = (c / k + c (1 - k^m) / (1 - k)) / k^m
+    const double w_end = (c / k + c * (1.0 - k_m) / (1.0 - k)) / k_m;
+    const double b_end = h * (sum_k * w_end - offset);
+    w = (want / h + offset) / sum_k;
+    if (b_end >= want) break;
+    k_m *= k;
+  }
+  return distance < 0.0 ? -w : w;
+}
+
+PrimitiveMove MinTimeController::Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int,
+                                     const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const {
+  const double k = 1.0 - dyn.damping;
+  const double c = dyn.dt_s * dyn.sensitivity / dyn.mass;
+  // this step moves the agent by dt v whatever it commands; the command sets the next velocity
+  const double wx = StoppingVelocity(target.x - pos.x - dyn.dt_s * vel.x, dyn);
+  const double wy = StoppingVelocity(target.y - pos.y - dyn.dt_s * vel.y, dyn);
+  double ux = std::clamp((wx - k * vel.x) / c, -1.0, 1.0);
+  double uy = std::clamp((wy - k * vel.y) / c, -1.0, 1.0);
+  AddAvoidancePush(pos, vel, dyn, neighbors, avoid_radius_, avoid_gain_, ux, uy);
+  return ContinuousMove(ux, uy);
 }
 
 std::unique_ptr<Controller> MakeController(const MacroConfig& config) {
@@ -109,6 +169,8 @@ std::unique_ptr<Controller> MakeController(const MacroConfig& config) {
     case ControllerKind::kPdContinuous:
       return std::make_unique<PdContinuousController>(config.pd_kp, config.pd_kd, config.avoid_radius,
                                                       config.avoid_gain);
+    case ControllerKind::kMinTime:
+      return std::make_unique<MinTimeController>(config.avoid_radius, config.avoid_gain);
   }
   return nullptr;
 }

@@ -29,7 +29,7 @@ struct PrimitiveMove {
   double box[5] = {0, 0, 0, 0, 0};
 };
 
-// Another agent the moving agent could collide with (pd_continuous avoidance).
+// Another agent the moving agent could collide with (pd_continuous / min_time avoidance).
 struct Neighbor {
   Vec2 pos;              // its position [world units]
   Vec2 vel;              // its velocity [world units / s]
@@ -42,7 +42,7 @@ class Controller {
   virtual ~Controller() = default;
   // The command for this step toward `target`, given position `pos`, velocity `vel` and the
   // number of primitive steps this macro-action has already taken. `neighbors`: the other agents
-  // it can collide with (only pd_continuous with avoidance looks at them).
+  // it can collide with (only pd_continuous and min_time with avoidance look at them).
   virtual PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
                             const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const = 0;
 };
@@ -97,6 +97,34 @@ class PdContinuousController final : public Controller {
 
  private:
   double kp_, kd_, avoid_radius_, avoid_gain_;
+};
+
+// `min_time`: per axis, full force toward the target and full braking so that the agent stops on
+// it, as soon as MPE's dynamics allow (SPEC §2.4: x' = x + dt v, then v' = (1 - damping) v +
+// dt sensitivity a / mass, |a| <= 1 per axis). With k = 1 - damping and c = dt sensitivity / mass,
+// B(w) is the distance an agent moving at w >= 0 still travels if it brakes with a = -1 from the
+// next step on, the last brake a fraction that leaves it at rest: B(w) = dt (w_0 + ... + w_m) with
+// w_0 = w, w_{i+1} = k w_i - c, and m the first i with k w_i <= c (B(0) = 0; B is continuous and
+// strictly increasing, odd-extended to w < 0). This step's position change dt v is fixed, so the
+// velocity that stops exactly on the target is w* = B^-1(e - dt v) (e = target - pos), and the
+// command is a = clip((w* - k v) / c, -1, 1): 1 far away, -1 on the braking curve, a fraction on
+// the steps that join it. From rest at distance e <= c dt it arrives in two steps (a = e / (c dt),
+// then the fraction that stops it). Axes are independent; the speed clamp (max_speed) and
+// contact forces are not predicted, which the next step's command corrects. Avoidance
+// (avoid_radius > 0) adds the pd_continuous push to a, then clips again.
+class MinTimeController final : public Controller {
+ public:
+  explicit MinTimeController(double avoid_radius = 0.0, double avoid_gain = 0.0)
+      : avoid_radius_(avoid_radius), avoid_gain_(avoid_gain) {}
+  PrimitiveMove Act(const Vec2& target, const Vec2& pos, const Vec2& vel, int steps_taken,
+                    const AgentDynamics& dyn, std::span<const Neighbor> neighbors) const override;
+  // B^-1: the velocity w (signed like `distance`) from which braking as above travels `distance`.
+  static double StoppingVelocity(double distance, const AgentDynamics& dyn);
+  // B: the signed distance braking from velocity w travels.
+  static double StoppingDistance(double w, const AgentDynamics& dyn);
+
+ private:
+  double avoid_radius_, avoid_gain_;
 };
 
 // The controller `config.controller` selects, with its parameters from `config`.

@@ -15,6 +15,8 @@ const char* ControllerName(ControllerKind k) {
       return "greedy_discrete";
     case ControllerKind::kPdContinuous:
       return "pd_continuous";
+    case ControllerKind::kMinTime:
+      return "min_time";
   }
   return "?";
 }
@@ -109,7 +111,9 @@ void MacroConfig::Validate() const {
   const auto bad = [](const std::string& what) { throw std::invalid_argument(what); };
   if (!(waypoint_scale > 0.0 && std::isfinite(waypoint_scale))) bad("waypoint_scale must be > 0");
   if (!(waypoint_radius > 0.0 && std::isfinite(waypoint_radius))) bad("waypoint_radius must be > 0");
-  if (!(reach_tolerance > 0.0 && std::isfinite(reach_tolerance))) bad("reach_tolerance must be > 0");
+  if (!(reach_tolerance >= 0.0 && std::isfinite(reach_tolerance))) {
+    bad("reach_tolerance must be >= 0 (0: reaching never ends a macro-action)");
+  }
   if (!std::isfinite(axis_tolerance)) bad("axis_tolerance must be finite");
   if (max_macro_steps < 1) bad("max_macro_steps must be >= 1");
   if (comm_hold_steps < 1) bad("comm_hold_steps must be >= 1");
@@ -118,8 +122,9 @@ void MacroConfig::Validate() const {
   if (!(pd_kd >= 0.0 && std::isfinite(pd_kd))) bad("pd_kd must be >= 0");
   if (!(avoid_radius >= 0.0 && std::isfinite(avoid_radius))) bad("avoid_radius must be >= 0");
   if (!(avoid_gain > 0.0 && std::isfinite(avoid_gain))) bad("avoid_gain must be > 0");
-  if (avoid_radius > 0.0 && (controller != ControllerKind::kPdContinuous || primitive)) {
-    bad("avoid_radius > 0 steers the pd_continuous controller (needs controller=pd_continuous and "
+  if (avoid_radius > 0.0 &&
+      ((controller != ControllerKind::kPdContinuous && controller != ControllerKind::kMinTime) || primitive)) {
+    bad("avoid_radius > 0 steers a continuous controller (needs controller=pd_continuous or min_time and "
         "mode=macro; allowed otherwise: avoid_radius=0)");
   }
   if (!(end_on_teammate_waypoint >= 0.0 && std::isfinite(end_on_teammate_waypoint))) {
@@ -160,10 +165,12 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
     if (k == "mode") {
       c.primitive = ParseChoice(k, v, {"macro", "primitive"}) == "primitive";
     } else if (k == "controller") {
-      const std::string s = ParseChoice(k, v, {"axis_alternating", "greedy_discrete", "pd_continuous"});
+      const std::string s =
+          ParseChoice(k, v, {"axis_alternating", "greedy_discrete", "pd_continuous", "min_time"});
       c.controller = s == "axis_alternating" ? ControllerKind::kAxisAlternating
                      : s == "greedy_discrete" ? ControllerKind::kGreedyDiscrete
-                                              : ControllerKind::kPdContinuous;
+                     : s == "pd_continuous"   ? ControllerKind::kPdContinuous
+                                              : ControllerKind::kMinTime;
     } else if (k == "waypoint_mapping") {
       const std::string s = ParseChoice(k, v, {"absolute", "relative", "relative_quadratic"});
       c.waypoint_mapping = s == "absolute"   ? WaypointMapping::kAbsolute
@@ -174,7 +181,7 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
     } else if (k == "waypoint_radius") {
       c.waypoint_radius = ParseDouble(k, v, 1e-6, 1e6);
     } else if (k == "reach_tolerance") {
-      c.reach_tolerance = ParseDouble(k, v, 1e-9, 1e6);
+      c.reach_tolerance = ParseDouble(k, v, 0.0, 1e6);
     } else if (k == "axis_tolerance") {
       c.axis_tolerance = ParseDouble(k, v, 0.0, 1e6);
     } else if (k == "max_macro_steps") {

@@ -9,7 +9,7 @@
 namespace macmappo::actor::macro {
 
 // Which low-level controller turns waypoints into primitive actions (controller.h).
-enum class ControllerKind { kAxisAlternating, kGreedyDiscrete, kPdContinuous };
+enum class ControllerKind { kAxisAlternating, kGreedyDiscrete, kPdContinuous, kMinTime };
 
 // How a waypoint action a in [-1, 1]^2 becomes a target position.
 enum class WaypointMapping {
@@ -41,7 +41,8 @@ struct MacroConfig {
   WaypointMapping waypoint_mapping = WaypointMapping::kAbsolute;
   double waypoint_scale = 1.0;    // absolute mapping scale [world units], > 0
   double waypoint_radius = 0.5;   // relative mapping radius [world units], > 0
-  double reach_tolerance = 0.1;   // a macro-action is reached within this distance [world units]
+  double reach_tolerance = 0.1;   // a macro-action is reached within this distance [world units];
+                                  // 0: reaching never ends one (it runs max_macro_steps)
   double axis_tolerance = -1.0;   // axis_alternating per-axis tolerance; < 0: reach_tolerance/sqrt 2
   int max_macro_steps = 10;       // cap on primitive steps per macro-action, >= 1
   int comm_hold_steps = 5;        // primitive steps a comm-only macro-action lasts, >= 1
@@ -51,9 +52,9 @@ struct MacroConfig {
   RewardSource reward_source = RewardSource::kOwn;
   double pd_kp = 3.0;             // pd_continuous proportional gain [action / world unit], > 0
   double pd_kd = 1.0;             // pd_continuous derivative gain [action / (world unit / s)], >= 0
-  // pd_continuous collision avoidance (controller.h): pushes away from other colliding agents
-  // closer than contact + avoid_radius, up to avoid_gain at contact. 0: off.
-  double avoid_radius = 0.0;      // [world units], >= 0; > 0 needs controller=pd_continuous
+  // pd_continuous / min_time collision avoidance (controller.h): pushes away from other colliding
+  // agents closer than contact + avoid_radius, up to avoid_gain at contact. 0: off.
+  double avoid_radius = 0.0;      // [world units], >= 0; > 0 needs pd_continuous or min_time
   double avoid_gain = 2.0;        // [action units], > 0
   // Observation extras of each agent (docs/macro.md "Observation extras"):
   // observe_waypoints (macro only): per other moving agent (world order) [running, dx, dy,

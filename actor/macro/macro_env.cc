@@ -109,9 +109,15 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
                    const MacroConfig& config, uint64_t seed, int32_t env_id)
     : env_(scenario, params, seed), config_(config), env_id_(env_id) {
   config_.Validate();
-  if (config_.controller == ControllerKind::kPdContinuous && config_.primitive) {
+  if ((config_.controller == ControllerKind::kPdContinuous || config_.controller == ControllerKind::kMinTime) &&
+      config_.primitive) {
     // harmless, but a sign of a confused config
-    throw std::invalid_argument("controller=pd_continuous has no effect with mode=primitive");
+    throw std::invalid_argument(std::string("controller=") + ControllerName(config_.controller) +
+                                " has no effect with mode=primitive");
+  }
+  if (config_.controller == ControllerKind::kMinTime && !(env_.world().damping > 0.0 && env_.world().damping < 1.0)) {
+    throw std::invalid_argument("controller=min_time predicts braking with a velocity damping in (0, 1); this "
+                                "world has damping " + std::to_string(env_.world().damping));
   }
   task_ = MakeTaskSpec(env_.spec(), config_);
   controller_ = MakeController(config_);
@@ -501,7 +507,7 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
         const int limit = config_.primitive ? 1
                           : m.moves        ? (config_.learned_duration ? m.cap : config_.max_macro_steps)
                                            : config_.comm_hold_steps;
-        if (!config_.primitive && m.moves &&
+        if (!config_.primitive && m.moves && config_.reach_tolerance > 0.0 &&
             env::Dist(env_.state().pos[i], m.target) <= config_.reach_tolerance) {
           m.ended = true;
           m.reason = EndReason::kReached;

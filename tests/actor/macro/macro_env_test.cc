@@ -83,6 +83,10 @@ MacroConfig ConfigFor(const std::string& mode) {
   c.primitive = mode == "primitive" || mode == "primitive_continuous";
   if (mode == "pd" || mode == "pd_avoid") c.controller = ControllerKind::kPdContinuous;
   if (mode == "pd_avoid") c.avoid_radius = 0.2;
+  if (mode == "min_time_avoid") {
+    c.controller = ControllerKind::kMinTime;
+    c.avoid_radius = 0.2;
+  }
   if (mode == "greedy") c.controller = ControllerKind::kGreedyDiscrete;
   if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
   if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
@@ -161,7 +165,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration", "comm_categorical", "decision_cost"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "min_time_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration", "comm_categorical", "decision_cost"}) {
       cases.push_back({s, m});
     }
   }
@@ -296,6 +300,37 @@ void AdvanceStayAndCross(MacroEnv& e, common::TransitionBatch& out) {
   e.SetAction(1, std::vector<float>{-0.8f, 0.8f});
   e.SetAction(2, std::vector<float>{0.8f, -0.8f});
   e.Advance(out);
+}
+
+// reach_tolerance=0: agent 0, on its waypoint from the start, holds it for max_macro_steps like
+// the crossing agents (with the default tolerance it ends after one step, as above).
+TEST(MacroEnvTest, AZeroReachToleranceHoldsEveryWaypointForMaxMacroSteps) {
+  for (const char* controller : {"pd_continuous", "min_time"}) {
+    MacroConfig c;
+    common::KeyValues kv = {{"controller", controller}, {"reach_tolerance", "0"}, {"max_macro_steps", "4"}};
+    ApplyMacroOverrides(kv, c);
+    EXPECT_EQ(c.reach_tolerance, 0.0);
+    MacroEnv e = CraftedSpread(false, c);
+    common::TransitionBatch out;
+    AdvanceStayAndCross(e, out);
+    ASSERT_EQ(out.size(), 3u) << controller;
+    for (const auto& t : out) {
+      EXPECT_EQ(t.reason, EndReason::kTimedOut) << controller << " agent " << t.agent;
+      EXPECT_EQ(t.duration, 4) << controller << " agent " << t.agent;
+    }
+    MacroConfig d;
+    common::KeyValues dk = {{"controller", controller}, {"max_macro_steps", "4"}};
+    ApplyMacroOverrides(dk, d);
+    MacroEnv f = CraftedSpread(false, d);
+    out.Clear();
+    AdvanceStayAndCross(f, out);
+    ASSERT_EQ(out.size(), 1u) << controller;
+    EXPECT_EQ(out[0].reason, EndReason::kReached) << controller;
+    EXPECT_EQ(out[0].duration, 1) << controller;
+  }
+  MacroConfig bad;
+  common::KeyValues negative = {{"reach_tolerance", "-0.1"}};
+  EXPECT_THROW(ApplyMacroOverrides(negative, bad), std::invalid_argument);
 }
 
 // end_on_teammate_waypoint: on CraftedSpread agent 0 reaches its own position after one step and
@@ -926,6 +961,11 @@ TEST(MacroConfigTest, OverridesAreParsedAndBadValuesNamed) {
   MacroConfig back;
   ApplyMacroOverrides(saved, back);
   EXPECT_EQ(back.avoid_radius, 0.2);
+  common::KeyValues min_time_avoid = {{"controller", "min_time"}, {"avoid_radius", "0.2"}};
+  MacroConfig mt;
+  ApplyMacroOverrides(min_time_avoid, mt);
+  EXPECT_EQ(mt.controller, ControllerKind::kMinTime);
+  EXPECT_EQ(MacroConfigToKeyValues(mt).at("controller"), "min_time");
   common::KeyValues axis_avoid = {{"avoid_radius", "0.2"}};
   try {
     MacroConfig p;
@@ -992,7 +1032,7 @@ double PlannerTeamReturn(const MacroConfig& config, int episodes) {
 
 TEST(MacroEnvTest, AScriptedPlannerThroughMacroActionsNearlyReachesTheOracle) {
   const double random = -52.39, oracle = -13.23;  // issue 8 anchors (upstream Python MPE)
-  for (const char* controller : {"axis_alternating", "pd_continuous"}) {
+  for (const char* controller : {"axis_alternating", "pd_continuous", "min_time"}) {
     for (const char* mapping : {"absolute", "relative", "relative_quadratic"}) {
       for (const char* steps : {"5", "10"}) {
         MacroConfig c;
@@ -1004,7 +1044,7 @@ TEST(MacroEnvTest, AScriptedPlannerThroughMacroActionsNearlyReachesTheOracle) {
                     r, score);
         // straight PD steering to absolute waypoints matches the planner oracle; the others lose
         // time to one-axis-at-a-time paths or to waypoints capped at waypoint_radius away
-        const bool straight = std::string(controller) == "pd_continuous" && std::string(mapping) == "absolute";
+        const bool straight = std::string(controller) != "axis_alternating" && std::string(mapping) == "absolute";
         EXPECT_GT(score, straight ? 0.95 : 0.8) << controller << " " << mapping << " " << steps;
       }
     }
