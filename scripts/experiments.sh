@@ -78,7 +78,7 @@ HISTORY=(
   "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
   "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
   # simple_reference macro with macro-actions of at most 10 steps and the PD gain 1 (sessions 3-8)
-  "reference_macro_m10kd1|configs/simple_reference_macro.conf|2000000|max_macro_steps=10 pd_kd=1"
+  "reference_macro_m10kd1|configs/simple_reference_macro.conf|2000000|max_macro_steps=10 pd_kd=1 comm_head=gaussian log_std_init=0"
   # simple_spread macro with the PD controller's default derivative gain 1 (sessions 7-8, before
   # the shipped pd_kd=0.25)
   "spread_macro_kd1|configs/simple_spread_macro.conf|2000000|pd_kd=1"
@@ -94,9 +94,9 @@ HISTORY=(
   "spread_macro_b9600_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 cost_limit=0.5 pd_kd=1"
   "spread_macro_b9600_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 avoid_gain=4 cost_limit=0.5 pd_kd=1"
   # the configs of sessions 2-5, with the reference MAPPO's discount 0.99
-  "reference_macro_g0.99|configs/simple_reference_macro.conf|2000000|gamma=0.99 max_macro_steps=10 pd_kd=1"
+  "reference_macro_g0.99|configs/simple_reference_macro.conf|2000000|gamma=0.99 max_macro_steps=10 pd_kd=1 comm_head=gaussian log_std_init=0"
   "reference_primitive_g0.99|configs/simple_reference_primitive.conf|2000000|gamma=0.99"
-  "speaker_listener_macro_g0.99|configs/simple_speaker_listener_macro.conf|2000000|gamma=0.99"
+  "speaker_listener_macro_g0.99|configs/simple_speaker_listener_macro.conf|2000000|gamma=0.99 log_std_init=0 end_on_comm_change=false"
   # simple_spread with gamma 0.99 (and 3200 env steps per update): both modes, the
   # Lagrangian, and the plain PD controller (no collision avoidance) over cost limits (the
   # trade-off curve)
@@ -211,6 +211,14 @@ LONG_HORIZON=(
   # ... which lands exactly on its waypoint, so reach_tolerance 1e-9 ended macro-actions early (3.5
   # steps in training): with reach_tolerance=0 (new: reaching never ends one) every one is 4 steps
   "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0|1"
+  # session 17: GAE's lambda applies per macro-action (lambda 0.95 over 4-step macro-actions is
+  # 0.987 per primitive step); minibatches; clipping. Primitive: the same lambdas.
+  "spread100_macro_gae0.8|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.8|1"
+  "spread100_macro_gae0.9|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.9|1"
+  "spread100_macro_mb4|configs/simple_spread_100_macro.conf|2000000|num_minibatches=4|1"
+  "spread100_macro_clip0.3|configs/simple_spread_100_macro.conf|2000000|clip=0.3|1"
+  "spread100_primitive_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99|1"
+  "spread100_primitive_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9|1"
   # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
   # epochs, noise, annealing, width)
   "spread100_primitive_b3200|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size=3200|1"
@@ -253,18 +261,31 @@ LONG_HORIZON=(
   # session 16: spread_100's findings (the lower initial noise, log_std_init=-1: shipped, its 3
   # seeds are reference100_macro's; with 4-step holds and waypoints up to 0.75)
   "reference100_macro_lstd-1_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical|1"
+  # session 17: a macro-action also ends when the heard comm changes (end_on_comm_change)
+  "reference100_macro_ecc|configs/simple_reference_100_macro.conf|2000000|end_on_comm_change=true|1"
+  "reference100_macro_catcomm_ecc|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true|1"
+  "reference100_macro_catcomm_ecc_rt0|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true reach_tolerance=0"
   "reference100_macro_lstd-2|configs/simple_reference_100_macro.conf|2000000|log_std_init=-2|1"
   # ... the categorical comm head with the lower noise, reaching never ending a macro-action early
   # (every one 5 steps, in evaluation too), 3 seeds
   "reference100_macro_lstd-1_catcomm_rt|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical reach_tolerance=1e-9"
   "reference100_macro_spread16|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 reach_tolerance=1e-9 waypoint_radius=0.75|1"
-  # the 25-step comm tasks with the categorical comm head (their primitive runs and the shipped
-  # macro ones are docs/results.md's, in docs/data/results_runs.json)
-  "reference_macro_catcomm|configs/simple_reference_macro.conf|2000000|comm_head=categorical"
-  "speaker_listener_macro_catcomm|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical"
-  # session 16: with the lower initial noise of the long-horizon findings
-  "reference_macro_catcomm_lstd-1|configs/simple_reference_macro.conf|2000000|comm_head=categorical log_std_init=-1"
-  "speaker_listener_macro_catcomm_lstd-1|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical log_std_init=-1"
+  # the 25-step comm tasks (their primitive runs and the shipped macro ones are docs/results.md's,
+  # in docs/data/results_runs.json): the categorical comm head (sessions 13-14), with the default
+  # noise; each names what it changes from the configs shipped since session 17
+  "reference_macro_catcomm|configs/simple_reference_macro.conf|2000000|log_std_init=0"
+  "speaker_listener_macro_catcomm|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical log_std_init=0 end_on_comm_change=false"
+  # session 16: with the lower initial noise of the long-horizon findings (reference: shipped since
+  # session 17, so its row is the shipped config's run by the session-16 binary)
+  "reference_macro_catcomm_lstd-1|configs/simple_reference_macro.conf|2000000|"
+  "speaker_listener_macro_catcomm_lstd-1|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical end_on_comm_change=false"
+  # session 17: event-driven termination, the MacDec-POMDP condition: a listener's macro-action ends
+  # when the comm it hears changes (its first one is chosen before the speaker's first word);
+  # speaker_listener_macro_lstd-1_ecc is the config shipped since then (its rows here are of the
+  # binary that chose it)
+  "speaker_listener_macro_catcomm_lstd-1_ecc|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical"
+  "speaker_listener_macro_lstd-1_ecc|configs/simple_speaker_listener_macro.conf|2000000|"
+  "reference_macro_catcomm_lstd-1_ecc|configs/simple_reference_macro.conf|2000000|end_on_comm_change=true|1"
 )
 
 [ "$history" -eq 1 ] && EXPERIMENTS+=("${HISTORY[@]}")

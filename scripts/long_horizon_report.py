@@ -217,8 +217,9 @@ def main():
     if short_lines:
         lines += ["", "## The 25-step comm tasks (issue 22, item 5: macro within 0.03 of primitive)", "",
                   "Primitive and the shipped macro config: the 3-seed runs of docs/results.md "
-                  "(`docs/data/results_runs.json`, an earlier binary); normalized with the same anchors.", "",
-                  "| task | macro | primitive | shipped macro (Gaussian comm) | macro - primitive (>= -0.03) |",
+                  "(`docs/data/results_runs.json`, each with its binary_sha256); normalized with the same anchors. "
+                  "A variant row that names no change is the shipped config run by the binary that chose it.", "",
+                  "| task | macro | primitive | shipped macro (docs/results.md) | macro - primitive (>= -0.03) |",
                   "|---|---|---|---|---|"] + short_lines
     # the hand-written part (what the figures say, what was tried), as it is
     notes = os.path.join(os.path.dirname(out_md), "results_long_horizon_notes.md")
