@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Evaluates trained simple_spread weights under other macro-action settings, and where the agents are.
 
-usage: commitment_probe.py --checkpoint DIR [--set KEY=VALUE ...] [--episodes N] [--renders M] [--label L]
+usage: commitment_probe.py --checkpoint DIR [--set KEY=VALUE ...] [--add KEY=VALUE ...] [--episodes N]
+                           [--renders M] [--label L]
 
 Copies the checkpoint (a run directory: its newest checkpoint), replaces run_config keys in the
-copy's state.json (e.g. max_macro_steps=1: the same weights re-planning every step) and rewrites
+copy's state.json (--add: adds a key that the checkpoint's binary did not write, e.g. a newer one) (e.g. max_macro_steps=1: the same weights re-planning every step) and rewrites
 its manifest hash, then
   - `macmappo eval --checkpoint COPY --episodes N --json` (deterministic; N = 100 by default), and
   - M rendered episodes (`macmappo render --out X.html --seed 2000000001..`), from which it takes
@@ -48,24 +49,28 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--checkpoint", required=True)
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE of the run config to replace")
+    ap.add_argument("--add", action="append", default=[],
+                    help="KEY=VALUE to add to the run config (a key the checkpoint's binary did not write)")
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--renders", type=int, default=12)
     ap.add_argument("--label", default="")
     a = ap.parse_args()
     binary = os.environ.get("MACMAPPO_BIN", os.path.join(HERE, "..", "build", "bin", "macmappo"))
     src = newest_checkpoint(a.checkpoint)
-    settings = {}
-    for kv in a.set:
+    settings, added = {}, set()
+    for kv in a.set + a.add:
         if "=" not in kv:
-            sys.exit("commitment_probe: --set wants KEY=VALUE, got '%s'" % kv)
+            sys.exit("commitment_probe: --set / --add want KEY=VALUE, got '%s'" % kv)
         k, v = kv.split("=", 1)
         settings[k] = v
+        if kv in a.add:
+            added.add(k)
     with tempfile.TemporaryDirectory() as tmp:
         dst = os.path.join(tmp, "ckpt")
         shutil.copytree(src, dst)
         state = json.load(open(os.path.join(dst, "state.json")))
         for k, v in settings.items():
-            if k not in state["run_config"]:
+            if k not in state["run_config"] and k not in added:
                 sys.exit("commitment_probe: '%s' is not a run config key of %s" % (k, src))
             state["run_config"][k] = v
         data = json.dumps(state).encode()

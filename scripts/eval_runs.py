@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
 """Evaluates finished runs over many deterministic episodes and writes a summary with 95% intervals.
 
-usage: eval_runs.py --out SUMMARY.json [--episodes N] [--seed S] RUN_DIR [RUN_DIR ...]
+usage: eval_runs.py --out SUMMARY.json [--episodes N] [--seed S] [--task TASK] RUN_DIR [RUN_DIR ...]
 Each run's newest checkpoint is evaluated with `macmappo eval --checkpoint RUN --episodes N --json`
 (deterministic; seeds S..S+N-1, disjoint from training seeds). The summary holds every run's eval
 JSON, and for collisions per episode and the simple_spread normalized score: the mean over runs of
 the per-run means, and the pooled mean over all episodes with its 95% confidence interval
 (normal approximation, 1.96 standard errors of the pooled episodes; per run: the run's own interval).
+--task TASK (a key of docs/data/anchors.json, e.g. reference, speaker_listener, spread_100) adds the
+score normalized with the project's anchors of that task, (R - random) / (scripted - random) on
+the task's metric, per run and pooled the same way ("scripted_normalized").
 MACMAPPO_BIN names the binary (default build/bin/macmappo).
 """
 import argparse
@@ -34,8 +37,17 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--task", default=None, help="anchors of docs/data/anchors.json for scripted_normalized")
     ap.add_argument("runs", nargs="+")
     a = ap.parse_args()
+    anchor = None
+    if a.task is not None:
+        anchors = json.load(open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "data",
+                                              "anchors.json")))
+        if a.task not in anchors:
+            sys.exit(f"eval_runs: --task {a.task} has no anchors (allowed: {', '.join(sorted(anchors))})")
+        anchor = anchors[a.task]
+    scaled = lambda v: (v - anchor["random"]) / (anchor["scripted"] - anchor["random"])
     if a.episodes < 2:
         sys.exit("eval_runs: --episodes must be >= 2 (an interval needs two episodes)")
     binary = os.environ.get("MACMAPPO_BIN", "build/bin/macmappo")
@@ -54,7 +66,11 @@ def main():
         n = ev["episodes"]
         row = {"run": run, "eval": ev,
                "collisions_ci95": interval(ev["collisions_mean"], ev["collisions_std"], n)}
-        if "team_return_mean" in ev:
+        if anchor is not None:
+            key = anchor["metric"]
+            row["scripted_normalized"] = scaled(ev[key + "_mean"])
+            row["scripted_normalized_ci95"] = [scaled(x) for x in interval(ev[key + "_mean"], ev[key + "_std"], n)]
+        if "team_return_mean" in ev and ev.get("scenario") == "simple_spread":
             row["normalized"] = normalize(ev["team_return_mean"])
             row["normalized_ci95"] = [normalize(x) for x in interval(ev["team_return_mean"], ev["team_return_std"], n)]
         per_run.append(row)
@@ -75,7 +91,14 @@ def main():
     summary = {"episodes_per_run": a.episodes, "runs": per_run,
                "collisions": {"mean_of_runs": sum(r["eval"]["collisions_mean"] for r in per_run) / len(per_run),
                               "pooled_mean": cm, "pooled_ci95": interval(cm, cs, total), "episodes": total}}
-    if all("team_return_mean" in r["eval"] for r in per_run):
+    if anchor is not None:
+        key = anchor["metric"]
+        sm, ss, _ = pooled(key + "_mean", key + "_std")
+        summary["task"] = a.task
+        summary["scripted_normalized"] = {
+            "mean_of_runs": sum(r["scripted_normalized"] for r in per_run) / len(per_run),
+            "pooled_mean": scaled(sm), "pooled_ci95": [scaled(x) for x in interval(sm, ss, total)]}
+    if all("normalized" in r for r in per_run):
         tm, ts, _ = pooled("team_return_mean", "team_return_std")
         summary["normalized"] = {"mean_of_runs": sum(r["normalized"] for r in per_run) / len(per_run),
                                  "pooled_mean": normalize(tm),

@@ -66,7 +66,7 @@ const std::vector<std::string>& MacroKeys() {
       "reach_tolerance", "axis_tolerance", "max_macro_steps",  "comm_hold_steps", "macro_sync",
       "gamma",         "collision_in_reward", "reward_source", "pd_kp",          "pd_kd",
       "avoid_radius",  "avoid_gain",      "observe_waypoints", "observe_time", "end_on_comm_change",
-      "end_on_teammate_waypoint", "learned_duration", "comm_head", "decision_cost"};
+      "end_on_teammate_waypoint", "learned_duration", "stagger_start", "comm_head", "decision_cost"};
   return kKeys;
 }
 
@@ -99,6 +99,7 @@ common::KeyValues MacroConfigToKeyValues(const MacroConfig& c) {
           {"end_on_comm_change", b(c.end_on_comm_change)},
           {"end_on_teammate_waypoint", num(c.end_on_teammate_waypoint)},
           {"learned_duration", b(c.learned_duration)},
+          {"stagger_start", b(c.stagger_start)},
           {"comm_head", c.comm_categorical ? "categorical" : "gaussian"},
           {"decision_cost", num(c.decision_cost)}};
 }
@@ -133,6 +134,10 @@ void MacroConfig::Validate() const {
   if ((end_on_comm_change || end_on_teammate_waypoint > 0.0) && primitive) {
     bad("end_on_comm_change and end_on_teammate_waypoint end macro-actions early; primitive actions last one "
         "step (allowed with mode=primitive: end_on_comm_change=false, end_on_teammate_waypoint=0)");
+  }
+  if (stagger_start && primitive) {
+    bad("stagger_start shortens first macro-actions; primitive actions last one step (allowed with "
+        "mode=primitive: stagger_start=false)");
   }
   if (learned_duration && primitive) {
     bad("learned_duration chooses how long a macro-action commits; primitive actions last one step (allowed "
@@ -215,6 +220,8 @@ void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& c) {
       c.end_on_teammate_waypoint = ParseDouble(k, v, 0.0, 1e6);
     } else if (k == "learned_duration") {
       c.learned_duration = ParseBool(k, v);
+    } else if (k == "stagger_start") {
+      c.stagger_start = ParseBool(k, v);
     } else if (k == "decision_cost") {
       c.decision_cost = ParseDouble(k, v, 0.0, 1e6);
     } else if (k == "comm_head") {

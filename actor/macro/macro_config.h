@@ -76,6 +76,11 @@ struct MacroConfig {
   // - 1)) instead of max_macro_steps: the policy chooses how long to commit (reaching the waypoint
   // or an event still ends it sooner); gamma^tau follows the realized length.
   bool learned_duration = false;
+  // Staggered start (macro only): at each episode start the k-th moving agent (world order, k =
+  // 0, 1, ...) holds its first macro-action for at most max_macro_steps - (k mod max_macro_steps)
+  // steps, so agents with fixed-length macro-actions re-plan at different steps instead of all
+  // together. Only the first macro-action of an episode is shortened.
+  bool stagger_start = false;
   // The comm head of a speaking agent (macro only): gaussian (default) = one value c in [-1, 1]
   // binned into dim_c symbols; categorical = a Categorical over the dim_c symbols, as primitive
   // agents speak.
@@ -96,8 +101,8 @@ struct MacroConfig {
 // waypoint_radius, reach_tolerance, axis_tolerance, max_macro_steps, comm_hold_steps,
 // macro_sync, gamma, collision_in_reward, reward_source, pd_kp, pd_kd, avoid_radius, avoid_gain,
 // observe_waypoints,
-// observe_time, end_on_comm_change, end_on_teammate_waypoint, learned_duration, comm_head,
-// decision_cost) to `config` and removes them from `kv`. Throws std::invalid_argument naming the
+// observe_time, end_on_comm_change, end_on_teammate_waypoint, learned_duration, stagger_start,
+// comm_head, decision_cost) to `config` and removes them from `kv`. Throws std::invalid_argument naming the
 // key on a bad value.
 void ApplyMacroOverrides(common::KeyValues& kv, MacroConfig& config);
 

@@ -44,6 +44,7 @@ struct MacroEnv::AgentMacro {
   Vec2 target;               // waypoint [world units]
   int symbol = 0;            // comm symbol held for the macro-action
   int cap = 0;               // learned_duration: this macro-action's step cap
+  int stagger_cap = 0;       // stagger_start: the cap of its first macro-action in an episode
   std::vector<float> action; // raw policy output
   std::vector<float> start_obs, start_state;
   std::vector<double> start_heard;     // end_on_comm_change: every agent's comm state at the start
@@ -129,6 +130,7 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
   agents_.resize(n);
   std::vector<std::string> teams;
   team_of_.assign(n, 0);
+  int movers = 0;  // moving agents so far, in world order (stagger_start)
   for (int i = 0; i < n; ++i) {
     const env::AgentSpec& a = spec.agents[i];
     AgentMacro& m = agents_[i];
@@ -148,6 +150,10 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
     m.action.assign(m.action_dim, 0.0f);
     m.start_obs.assign(m.obs_dim, 0.0f);
     m.start_state.assign(task_.state_dim, 0.0f);
+    if (a.moves) {
+      m.stagger_cap = config_.max_macro_steps - movers % config_.max_macro_steps;
+      ++movers;
+    }
     const auto it = std::find(teams.begin(), teams.end(), a.team);
     team_of_[i] = static_cast<int>(it - teams.begin());
     if (it == teams.end()) teams.push_back(a.team);
@@ -176,6 +182,11 @@ void MacroEnv::Reset(uint64_t seed) {
 void MacroEnv::ResetToState(const env::WorldState& state) {
   env_.SetState(state);
   StartEpisode();
+}
+
+int MacroEnv::StepCap(const AgentMacro& m) const {
+  const int cap = config_.learned_duration ? m.cap : config_.max_macro_steps;
+  return config_.stagger_start && m.seq == 0 ? std::min(cap, m.stagger_cap) : cap;
 }
 
 void MacroEnv::StartEpisode() {
@@ -226,8 +237,8 @@ float* MacroEnv::WriteExtras(int i, ObserveExtra who, float* out) const {
       *out++ = running ? static_cast<float>(o.target.x - s.pos[i].x) : 0.0f;
       *out++ = running ? static_cast<float>(o.target.y - s.pos[i].y) : 0.0f;
       // steps left of its cap (its learned one with learned_duration), over max_macro_steps
-      const int cap = config_.learned_duration ? o.cap : config_.max_macro_steps;
-      *out++ = running ? static_cast<float>(cap - o.steps) / static_cast<float>(config_.max_macro_steps) : 0.0f;
+      *out++ = running ? static_cast<float>(StepCap(o) - o.steps) / static_cast<float>(config_.max_macro_steps)
+                       : 0.0f;
     }
   }
   if (config_.observe_time == who) {
@@ -504,9 +515,7 @@ AdvanceResult MacroEnv::Advance(common::TransitionBatch& out) {
     for (int i = 0; i < n; ++i) {
       AgentMacro& m = agents_[i];
       if (!m.ended) {
-        const int limit = config_.primitive ? 1
-                          : m.moves        ? (config_.learned_duration ? m.cap : config_.max_macro_steps)
-                                           : config_.comm_hold_steps;
+        const int limit = config_.primitive ? 1 : m.moves ? StepCap(m) : config_.comm_hold_steps;
         if (!config_.primitive && m.moves && config_.reach_tolerance > 0.0 &&
             env::Dist(env_.state().pos[i], m.target) <= config_.reach_tolerance) {
           m.ended = true;

@@ -125,6 +125,9 @@ class MacroEnv {
   void Observe();
   // Writes agent `i`'s extras that go where `who` says at `out`; returns the end.
   float* WriteExtras(int i, ObserveExtra who, float* out) const;
+  // The step cap of agent m's running macro-action: max_macro_steps, its learned cap with
+  // learned_duration, at most its stagger cap for its first one with stagger_start.
+  int StepCap(const AgentMacro& m) const;
   void ApplyPrimitive(int agent);
   // Whether an event ends agent `agent`'s running macro-action now (end_on_comm_change,
   // end_on_teammate_waypoint; macro_config.h).

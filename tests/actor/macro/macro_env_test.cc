@@ -91,6 +91,7 @@ MacroConfig ConfigFor(const std::string& mode) {
   if (mode == "extras") c.observe_waypoints = c.observe_time = ObserveExtra::kOn;
   if (mode == "critic_extras") c.observe_waypoints = c.observe_time = ObserveExtra::kCritic;
   if (mode == "learned_duration") c.learned_duration = true;
+  if (mode == "stagger") c.stagger_start = true;
   if (mode == "comm_categorical") c.comm_categorical = true;
   if (mode == "decision_cost") c.decision_cost = 0.25;
   if (mode == "events") {  // event-driven termination on both conditions
@@ -165,7 +166,7 @@ TEST_P(MacroAccountingTest, TransitionsTileEachEpisodeAndCarryExactSums) {
 std::vector<ModeCase> AllCases() {
   std::vector<ModeCase> cases;
   for (const std::string& s : env::ScenarioNames()) {
-    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "min_time_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration", "comm_categorical", "decision_cost"}) {
+    for (const char* m : {"async", "sync", "primitive", "primitive_continuous", "pd", "pd_avoid", "min_time_avoid", "greedy", "extras", "critic_extras", "events", "learned_duration", "stagger", "comm_categorical", "decision_cost"}) {
       cases.push_back({s, m});
     }
   }
@@ -331,6 +332,52 @@ TEST(MacroEnvTest, AZeroReachToleranceHoldsEveryWaypointForMaxMacroSteps) {
   MacroConfig bad;
   common::KeyValues negative = {{"reach_tolerance", "-0.1"}};
   EXPECT_THROW(ApplyMacroOverrides(negative, bad), std::invalid_argument);
+}
+
+// stagger_start: with 4-step macro-actions that never end early, agents 0, 1, 2 hold their first
+// ones 4, 3, 2 steps and every later one 4 (the last cut by the episode end); without it every
+// agent re-plans at steps 4, 8, ...
+TEST(MacroEnvTest, AStaggeredStartOffsetsTheAgentsFirstDecisionsByOneStepEach) {
+  for (const bool stagger : {false, true}) {
+    MacroConfig c;
+    common::KeyValues kv = {{"controller", "pd_continuous"}, {"reach_tolerance", "0"}, {"max_macro_steps", "4"},
+                            {"stagger_start", stagger ? "true" : "false"}};
+    ApplyMacroOverrides(kv, c);
+    EXPECT_EQ(c.stagger_start, stagger);
+    EXPECT_EQ(MacroConfigToKeyValues(c).at("stagger_start"), stagger ? "true" : "false");
+    MacroEnv e("simple_spread", Params("simple_spread"), c, 3);
+    std::vector<std::vector<int>> durations(3), starts(3);
+    common::TransitionBatch out;
+    bool ended = false;
+    for (int round = 0; round < 100 && !ended; ++round) {
+      for (int i : e.deciding()) e.SetAction(i, std::vector<float>{0.3f, -0.2f});
+      out.Clear();
+      ended = e.Advance(out).episode_ended;
+      for (const auto& t : out) {
+        durations[t.agent].push_back(t.duration);
+        starts[t.agent].push_back(t.start_t);
+      }
+    }
+    ASSERT_TRUE(ended);
+    for (int i = 0; i < 3; ++i) {
+      SCOPED_TRACE("stagger " + std::to_string(stagger) + " agent " + std::to_string(i));
+      const int first = stagger ? 4 - i : 4;
+      ASSERT_FALSE(durations[i].empty());
+      EXPECT_EQ(durations[i].front(), first);
+      int t = 0;
+      for (size_t k = 0; k < durations[i].size(); ++k) {
+        EXPECT_EQ(starts[i][k], t);
+        if (k > 0 && k + 1 < durations[i].size()) {
+          EXPECT_EQ(durations[i][k], 4);
+        }
+        t += durations[i][k];
+      }
+      EXPECT_EQ(t, 25);  // they tile the episode
+    }
+  }
+  MacroConfig p;
+  common::KeyValues primitive = {{"mode", "primitive"}, {"stagger_start", "true"}};
+  EXPECT_THROW(ApplyMacroOverrides(primitive, p), std::invalid_argument);
 }
 
 // end_on_teammate_waypoint: on CraftedSpread agent 0 reaches its own position after one step and
