@@ -124,117 +124,127 @@ HISTORY=(
 LONG_HORIZON=(
   "spread100_primitive|configs/simple_spread_100_primitive.conf|2000000|"
   # the config shipped before session 16 (constant learning rate), 3 seeds
-  "spread100_primitive_lrconst|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant"
+  "spread100_primitive_lrconst|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant eval_every_episodes=500"
   "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
+  # the configs shipped in session 16 (4-step macro-actions all re-planning together; evaluation
+  # every 500 episodes), 3 seeds each: the target rows until session 17
+  "spread100_macro_s16|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_primitive_s16|configs/simple_spread_100_primitive.conf|2000000|eval_every_episodes=500"
   # the shipped config with waypoints up to 0.5 away (session 16's first 4-step config), 3 seeds
-  "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5"
+  "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
   # the shipped config as the build of 4ecf490 trained it, with the pacing of a share per version
   # (rerun with a later build, this entry trains the pacing by consumption like the shipped one)
-  "spread100_macro_pace_before|configs/simple_spread_100_macro.conf|2000000|"
+  "spread100_macro_pace_before|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
   # the config shipped before session 16 (5-step macro-actions, the default initial noise), 3 seeds
-  "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01"
-  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8|1"
-  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=15 lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 observe_waypoints=on|1"
-  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant num_minibatches=2 lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
-  "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4|1"
-  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_mapping=absolute waypoint_scale=1|1"
+  "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 stagger_start=false eval_every_episodes=500"
+  "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
+  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 stagger_start=false eval_every_episodes=500|1"
+  "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=15 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
+  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 observe_waypoints=on stagger_start=false eval_every_episodes=500|1"
+  "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant num_minibatches=2 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
+  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 decision_cost=0.05 stagger_start=false eval_every_episodes=500|1"
+  "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
+  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_mapping=absolute waypoint_scale=1 stagger_start=false eval_every_episodes=500|1"
   # session 16: the macro config's update schedule (constant batches instead of the growing one, the
   # primitive winner's learning rate, more epochs), against as many primitive variants
-  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size_end=0|1"
-  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=3200 batch_size_end=0|1"
-  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 lr=1e-3 critic_lr=1e-3|1"
-  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 ppo_epochs=15|1"
-  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 avoid_radius=0|1"
-  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=9600 batch_size_end=0|1"
+  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size_end=0 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=3200 batch_size_end=0 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 lr=1e-3 critic_lr=1e-3 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 ppo_epochs=15 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 avoid_radius=0 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=9600 batch_size_end=0 stagger_start=false eval_every_episodes=500|1"
   # a stiffer waypoint controller: pd_kp=20 pd_kd=1.5 makes the linearized PD loop deadbeat (both
   # poles at 0 with MPE's damping 0.25, sensitivity 5, dt 0.1), kp=10 kd=1.25 and kp=6 kd=1 between
-  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=20 pd_kd=1.5|1"
-  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=10 pd_kd=1.25|1"
-  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=6 pd_kd=1|1"
+  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=20 pd_kd=1.5 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=10 pd_kd=1.25 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=6 pd_kd=1 stagger_start=false eval_every_episodes=500|1"
   # exploration noise: a waypoint's noise is held for 5 steps
-  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 entropy_coef=0|1"
-  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1|1"
-  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 gamma=0.95|1"
-  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1.5|1"
-  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-2|1"
+  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 entropy_coef=0 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 gamma=0.95 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1.5 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-2 stagger_start=false eval_every_episodes=500|1"
   # the PD loop whose rest point (pos + 0.3 vel with MPE's damping) reaches the waypoint in one step
   # in the linear region (kp=5 kd=1.5: poles 0 and 0.75, no overshoot), with the lower initial noise
-  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5|1"
-  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_radius=1|1"
+  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
   # the deadbeat loop with the lower initial noise (kp=20 starts braking 0.2 before the waypoint at
   # full speed, near the time-optimal arrival), with the 0.5 and 1.0 waypoint radii
-  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5|1"
-  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1|1"
+  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
   # the rest-point loop with waypoints up to 1 away: full force until the rest point nears the waypoint
-  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1|1"
-  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75|1"
-  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128|1"
+  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128 stagger_start=false eval_every_episodes=500|1"
   # quadratic waypoints (waypoint_mapping=relative_quadratic, new this session): far waypoints for
   # the approach, fine ones near the agent
-  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
-  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5|1"
-  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1|1"
+  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
   # a learned duration up to 16 steps with a deliberation cost (the lower initial noise): re-plan
   # while approaching, hold long at the landmark
-  "spread100_macro_ld16_dc0.02|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.02|1"
-  "spread100_macro_ld16_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.03|1"
-  "spread100_macro_ld16_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.05|1"
-  "spread100_macro_ld8_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=8 decision_cost=0.03|1"
+  "spread100_macro_ld16_dc0.02|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.02 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_ld16_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.03 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_ld16_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.05 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_ld8_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=8 decision_cost=0.03 stagger_start=false eval_every_episodes=500|1"
   # annealing (both to 0 at the budget) for the final precision
-  "spread100_macro_lstd-1_lrlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 lr_schedule=linear|1"
-  "spread100_macro_lstd-1_entlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 entropy_schedule=linear|1"
-  "spread100_macro_lstd-1_kp5_r1_lrlin|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 lr_schedule=linear|1"
-  "spread100_macro_lstd-1_m4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.01 log_std_init=-1 max_macro_steps=4 comm_hold_steps=4|1"
+  "spread100_macro_lstd-1_lrlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 lr_schedule=linear stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_entlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 entropy_schedule=linear stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp5_r1_lrlin|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 lr_schedule=linear stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_m4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.01 log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 stagger_start=false eval_every_episodes=500|1"
   # ... with reaching hardly ever ending a macro-action early (3 seeds; in evaluation 5 of 75 per
   # episode still end on reaching the waypoint at rest: the shipped config has reach_tolerance=1e-9)
-  "spread100_macro_m4_rt1e-4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.0001"
+  "spread100_macro_m4_rt1e-4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.0001 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
   # 3-seed checks of the shipped config's neighbours (the primitive ones below get as many)
-  "spread100_macro_m4_r0.75|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75"
-  "spread100_macro_m4_kp5_r1|configs/simple_spread_100_macro.conf|2000000|pd_kp=5 pd_kd=1.5 waypoint_radius=1"
-  "spread100_macro_m4_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 gamma=0.95"
+  "spread100_macro_m4_r0.75|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_kp5_r1|configs/simple_spread_100_macro.conf|2000000|pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 gamma=0.95 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
   # constant batches that are whole waves per worker (2 workers x 8 envs x 100 steps = 1,600): the
   # growing batch's shares (e.g. 1,200 of a 2,400 batch) are not, and with every macro-action 4
   # steps the envs end their episodes in the same decision round, so each worker handed in whole
   # waves past its share and the excess aged past max_policy_lag (lag 2-4, 7.5% stale; the
   # pacing below episode granularity, docs/architecture.md)
-  "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0"
-  "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0"
+  "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
   # session 17: the avoidance push on the shipped 4-step config (collisions are a cost, not in the
   # score; the push keeps agents off landmarks closer than 2 x size + avoid_radius)
-  "spread100_macro_m4_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0|1"
-  "spread100_macro_m4_avoid0.05|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0.05|1"
+  "spread100_macro_m4_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_m4_avoid0.05|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0.05 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
   # session 17: the min_time controller (full force, full braking, stops on the waypoint)
-  "spread100_macro_mt|configs/simple_spread_100_macro.conf|2000000|controller=min_time|1"
+  "spread100_macro_mt|configs/simple_spread_100_macro.conf|2000000|controller=min_time stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
   # ... which lands exactly on its waypoint, so reach_tolerance 1e-9 ended macro-actions early (3.5
   # steps in training): with reach_tolerance=0 (new: reaching never ends one) every one is 4 steps
-  "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0|1"
+  "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
   # session 17: GAE's lambda applies per macro-action (lambda 0.95 over 4-step macro-actions is
   # 0.987 per primitive step); minibatches; clipping. Primitive: the same lambdas.
-  "spread100_macro_gae0.8|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.8|1"
-  "spread100_macro_gae0.9|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.9|1"
-  "spread100_macro_mb4|configs/simple_spread_100_macro.conf|2000000|num_minibatches=4|1"
-  "spread100_macro_clip0.3|configs/simple_spread_100_macro.conf|2000000|clip=0.3|1"
-  "spread100_primitive_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99|1"
-  "spread100_primitive_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9|1"
+  # stagger_start (new): the agents' 4-step macro-actions re-plan at different steps
+  "spread100_macro_stagger|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  # ... with 5-step caps (first macro-actions 5, 4, 3: every duration >= 4 on average)
+  "spread100_macro_stagger_m5|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=5 comm_hold_steps=5 eval_every_episodes=500"
+  # ... with the evaluation grid of the shipped configs (every 200 episodes), 3 seeds
+  "spread100_macro_stagger_m5_e200|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=5 comm_hold_steps=5"
+  "spread100_macro_gae0.8|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.8 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_gae0.9|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.9 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_mb4|configs/simple_spread_100_macro.conf|2000000|num_minibatches=4 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_clip0.3|configs/simple_spread_100_macro.conf|2000000|clip=0.3 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_primitive_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99 eval_every_episodes=500|1"
+  "spread100_primitive_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9 eval_every_episodes=500|1"
   # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
   # epochs, noise, annealing, width)
-  "spread100_primitive_b3200|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size=3200|1"
-  "spread100_primitive_bgrow|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size_end=9600|1"
-  "spread100_primitive_lr2e-3|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=2e-3 critic_lr=2e-3|1"
-  "spread100_primitive_e5|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=5|1"
-  "spread100_primitive_ent0|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant entropy_coef=0|1"
-  "spread100_primitive_lstd-1|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant log_std_init=-1|1"
-  "spread100_primitive_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=linear|1"
-  "spread100_primitive_entlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant entropy_schedule=linear|1"
-  "spread100_primitive_h128|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant hidden=128|1"
-  "spread100_primitive_g0.95_lr1e-3|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95|1"
+  "spread100_primitive_b3200|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size=3200 eval_every_episodes=500|1"
+  "spread100_primitive_bgrow|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size_end=9600 eval_every_episodes=500|1"
+  "spread100_primitive_lr2e-3|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=2e-3 critic_lr=2e-3 eval_every_episodes=500|1"
+  "spread100_primitive_e5|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=5 eval_every_episodes=500|1"
+  "spread100_primitive_ent0|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant entropy_coef=0 eval_every_episodes=500|1"
+  "spread100_primitive_lstd-1|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant log_std_init=-1 eval_every_episodes=500|1"
+  "spread100_primitive_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=linear eval_every_episodes=500|1"
+  "spread100_primitive_entlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant entropy_schedule=linear eval_every_episodes=500|1"
+  "spread100_primitive_h128|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant hidden=128 eval_every_episodes=500|1"
+  "spread100_primitive_g0.95_lr1e-3|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 eval_every_episodes=500|1"
   # 3-seed checks of the primitive config's neighbours (as many as the macro ones)
-  "spread100_primitive_3s_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=linear"
-  "spread100_primitive_3s_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4"
-  "spread100_primitive_3s_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95"
+  "spread100_primitive_3s_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=linear eval_every_episodes=500"
+  "spread100_primitive_3s_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4 eval_every_episodes=500"
+  "spread100_primitive_3s_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 eval_every_episodes=500"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
   "spread_n6_50_primitive_g0.9|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.9|1"
@@ -246,30 +256,49 @@ LONG_HORIZON=(
   # session 16: the lower initial noise of the other tasks' findings
   "spread_n6_50_macro_lstd-1|configs/simple_spread_n6_50_macro.conf|2000000|log_std_init=-1|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
+  # the config shipped in session 16 (width 64), 3 seeds
+  "reference100_primitive_s16|configs/simple_reference_100_primitive.conf|2000000|hidden=64"
   "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
+  # the config shipped in session 16 (Gaussian comm, macro-actions ended on reaching), 3 seeds
+  "reference100_macro_s16|configs/simple_reference_100_macro.conf|2000000|comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01"
   # the config shipped before session 16 (the default initial noise), 3 seeds
-  "reference100_macro_lstd0|configs/simple_reference_100_macro.conf|2000000|log_std_init=0"
-  "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95 ppo_epochs=15|1"
-  "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 learned_duration=true max_macro_steps=8|1"
+  "reference100_macro_lstd0|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01"
+  "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95 ppo_epochs=15 hidden=64|1"
+  "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 learned_duration=true max_macro_steps=8 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
   # (the config trained 15 epochs before the sweep: an "e15" variant was a second run of its seed
   # 1, kept as a measure of run-to-run noise (e15_rerun); e10 won and is shipped)
-  "reference100_primitive_e15|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
-  "reference100_primitive_e15_rerun|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15|1"
-  "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 observe_waypoints=on|1"
-  "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2 ppo_epochs=15|1"
-  "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 comm_head=categorical|1"
+  "reference100_primitive_e15|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15 hidden=64|1"
+  "reference100_primitive_e15_rerun|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=15 hidden=64|1"
+  "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 observe_waypoints=on comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
+  "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2 ppo_epochs=15 hidden=64|1"
+  "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 comm_head=categorical end_on_comm_change=false reach_tolerance=0.01|1"
   # session 16: spread_100's findings (the lower initial noise, log_std_init=-1: shipped, its 3
   # seeds are reference100_macro's; with 4-step holds and waypoints up to 0.75)
-  "reference100_macro_lstd-1_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical|1"
+  "reference100_macro_lstd-1_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical end_on_comm_change=false reach_tolerance=0.01|1"
   # session 17: a macro-action also ends when the heard comm changes (end_on_comm_change)
-  "reference100_macro_ecc|configs/simple_reference_100_macro.conf|2000000|end_on_comm_change=true|1"
-  "reference100_macro_catcomm_ecc|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true|1"
-  "reference100_macro_catcomm_ecc_rt0|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true reach_tolerance=0"
-  "reference100_macro_lstd-2|configs/simple_reference_100_macro.conf|2000000|log_std_init=-2|1"
+  "reference100_macro_ecc|configs/simple_reference_100_macro.conf|2000000|end_on_comm_change=true comm_head=gaussian reach_tolerance=0.01|1"
+  "reference100_macro_catcomm_ecc|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true reach_tolerance=0.01|1"
+  # ... and with reaching ending one (reach_tolerance 0.01) but longer caps
+  "reference100_macro_catcomm_ecc_m6|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true max_macro_steps=6 reach_tolerance=0.01|1"
+  "reference100_macro_catcomm_ecc_m8|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true max_macro_steps=8 reach_tolerance=0.01|1"
+  # session 17: primitive over the axes of the spread_100 sweeps (macro had 22 reference_100 runs,
+  # primitive 7): learning rate and its schedule, batch, entropy, GAE, width, clipping, envs, epochs
+  "reference100_primitive_lr1e-3|configs/simple_reference_100_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3 hidden=64|1"
+  "reference100_primitive_lrlin|configs/simple_reference_100_primitive.conf|2000000|lr_schedule=linear hidden=64|1"
+  "reference100_primitive_lr1e-3_lrlin|configs/simple_reference_100_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3 lr_schedule=linear hidden=64|1"
+  "reference100_primitive_b1600|configs/simple_reference_100_primitive.conf|2000000|batch_size=1600 hidden=64|1"
+  "reference100_primitive_b6400|configs/simple_reference_100_primitive.conf|2000000|batch_size=6400 hidden=64|1"
+  "reference100_primitive_ent0.005|configs/simple_reference_100_primitive.conf|2000000|entropy_coef=0.005 hidden=64|1"
+  "reference100_primitive_gae0.9|configs/simple_reference_100_primitive.conf|2000000|gae_lambda=0.9 hidden=64|1"
+  "reference100_primitive_gae0.99|configs/simple_reference_100_primitive.conf|2000000|gae_lambda=0.99 hidden=64"
+  "reference100_primitive_clip0.1|configs/simple_reference_100_primitive.conf|2000000|clip=0.1 hidden=64|1"
+  "reference100_primitive_n8|configs/simple_reference_100_primitive.conf|2000000|num_envs=8 hidden=64|1"
+  "reference100_primitive_e5|configs/simple_reference_100_primitive.conf|2000000|ppo_epochs=5 hidden=64|1"
+  "reference100_macro_lstd-2|configs/simple_reference_100_macro.conf|2000000|log_std_init=-2 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
   # ... the categorical comm head with the lower noise, reaching never ending a macro-action early
   # (every one 5 steps, in evaluation too), 3 seeds
-  "reference100_macro_lstd-1_catcomm_rt|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical reach_tolerance=1e-9"
-  "reference100_macro_spread16|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 reach_tolerance=1e-9 waypoint_radius=0.75|1"
+  "reference100_macro_lstd-1_catcomm_rt|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical reach_tolerance=1e-9 end_on_comm_change=false"
+  "reference100_macro_spread16|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 reach_tolerance=1e-9 waypoint_radius=0.75 comm_head=gaussian end_on_comm_change=false|1"
   # the 25-step comm tasks (their primitive runs and the shipped macro ones are docs/results.md's,
   # in docs/data/results_runs.json): the categorical comm head (sessions 13-14), with the default
   # noise; each names what it changes from the configs shipped since session 17
