@@ -160,8 +160,9 @@ TEST(LearnerWiringTest, TerminatedEpisodesDoNotBootstrapAndTruncatedOnesDoOnlyWh
     const ByHand h = HandGae(l, false);
     UpdateRecord rec;
     l.Update(&rec);
+    const std::vector<common::MacroTransition> ep = Episode(true);  // outlives the references below
     for (size_t j = 0; j < 4; ++j) {
-      const common::MacroTransition& t = Episode(true)[j];
+      const common::MacroTransition& t = ep[j];
       EXPECT_NEAR(rec.rows[0][j].advantage, h.adv[t.agent][t.seq], kValueTol) << j;
     }
   }
@@ -174,8 +175,9 @@ TEST(LearnerWiringTest, TerminatedEpisodesDoNotBootstrapAndTruncatedOnesDoOnlyWh
     const ByHand h = HandGae(l, false);
     UpdateRecord rec;
     l.Update(&rec);
+    const std::vector<common::MacroTransition> ep = Episode(false);  // outlives the references below
     for (size_t j = 0; j < 4; ++j) {
-      const common::MacroTransition& t = Episode(false)[j];
+      const common::MacroTransition& t = ep[j];
       EXPECT_NEAR(rec.rows[0][j].advantage, h.adv[t.agent][t.seq], kValueTol) << j;
     }
   }
