@@ -7,6 +7,10 @@
 
 namespace macmappo::actor::macro {
 
+bool IsContinuousController(ControllerKind k) {
+  return k == ControllerKind::kPdContinuous || k == ControllerKind::kMinTime;
+}
+
 const char* ControllerName(ControllerKind k) {
   switch (k) {
     case ControllerKind::kAxisAlternating:
@@ -123,8 +127,7 @@ void MacroConfig::Validate() const {
   if (!(pd_kd >= 0.0 && std::isfinite(pd_kd))) bad("pd_kd must be >= 0");
   if (!(avoid_radius >= 0.0 && std::isfinite(avoid_radius))) bad("avoid_radius must be >= 0");
   if (!(avoid_gain > 0.0 && std::isfinite(avoid_gain))) bad("avoid_gain must be > 0");
-  if (avoid_radius > 0.0 &&
-      ((controller != ControllerKind::kPdContinuous && controller != ControllerKind::kMinTime) || primitive)) {
+  if (avoid_radius > 0.0 && (!IsContinuousController(controller) || primitive)) {
     bad("avoid_radius > 0 steers a continuous controller (needs controller=pd_continuous or min_time and "
         "mode=macro; allowed otherwise: avoid_radius=0)");
   }

@@ -114,6 +114,9 @@ const std::vector<std::string>& MacroKeys();
 
 // Names used by the CLI and configs.
 const char* ControllerName(ControllerKind k);
+// Whether the controller steers through the continuous action path (pd_continuous, min_time):
+// the ones that can avoid other agents and that mode=primitive would ignore.
+bool IsContinuousController(ControllerKind k);
 const char* ObserveExtraName(ObserveExtra e);  // off, on, critic
 const char* WaypointMappingName(WaypointMapping m);  // absolute, relative, relative_quadratic
 

@@ -110,8 +110,7 @@ MacroEnv::MacroEnv(const std::string& scenario, const env::ScenarioParams& param
                    const MacroConfig& config, uint64_t seed, int32_t env_id)
     : env_(scenario, params, seed), config_(config), env_id_(env_id) {
   config_.Validate();
-  if ((config_.controller == ControllerKind::kPdContinuous || config_.controller == ControllerKind::kMinTime) &&
-      config_.primitive) {
+  if (IsContinuousController(config_.controller) && config_.primitive) {
     // harmless, but a sign of a confused config
     throw std::invalid_argument(std::string("controller=") + ControllerName(config_.controller) +
                                 " has no effect with mode=primitive");
