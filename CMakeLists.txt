@@ -10,6 +10,15 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(MACMAPPO_WERROR "Treat warnings in macmappo's own targets as errors" OFF)
+# A sanitizer build, e.g. -DMACMAPPO_SANITIZE=address (or undefined, thread, address,undefined):
+# every target with -fsanitize=VALUE, the kernels without their target_clones (common/target_clones.h),
+# glibc's malloc in place of tcmalloc. For debugging (docs/reliability.md, "Sanitizer builds").
+set(MACMAPPO_SANITIZE "" CACHE STRING "Build with -fsanitize=VALUE (address, undefined, thread; empty: off)")
+if(MACMAPPO_SANITIZE)
+  add_compile_options(-fsanitize=${MACMAPPO_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${MACMAPPO_SANITIZE})
+  add_compile_definitions(MACMAPPO_NO_TARGET_CLONES)
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

@@ -20,6 +20,9 @@ add_dependencies(macmappo macmappo-worker)  # `worker` and train's local workers
 # tcmalloc (Debian's gperftools, minimal) in place of glibc's malloc: the learner's update allocates
 # and frees megabyte tensors at every op, where glibc spends 6% of the time (malloc, free,
 # consolidation); 8-20% more training env steps/s measured (docs/benchmarks.md)
-find_library(MACMAPPO_TCMALLOC tcmalloc_minimal REQUIRED)
-target_link_libraries(macmappo PRIVATE macmappo::app macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog
-                      ${MACMAPPO_TCMALLOC})
+# (not in a sanitizer build, whose runtime brings its own allocator)
+target_link_libraries(macmappo PRIVATE macmappo::app macmappo::actor_cli macmappo::bench CLI11::CLI11 spdlog::spdlog)
+if(NOT MACMAPPO_SANITIZE)
+  find_library(MACMAPPO_TCMALLOC tcmalloc_minimal REQUIRED)
+  target_link_libraries(macmappo PRIVATE ${MACMAPPO_TCMALLOC})
+endif()

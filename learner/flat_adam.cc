@@ -1,4 +1,5 @@
 #include "learner/flat_adam.h"
+#include "common/target_clones.h"
 
 #include <cmath>
 #include <memory>
@@ -17,7 +18,7 @@ torch::optim::AdamOptions& Options(torch::optim::Adam& opt) {
 
 // The Adam update of n values, in one pass (in place of LibTorch's seven ops and their
 // temporaries): torch::optim::Adam's arithmetic, in float as its kernels do, element by element.
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+MACMAPPO_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
 void AdamValues(float* __restrict p, const float* __restrict g, float* __restrict m, float* __restrict v, int64_t n,
                 float beta1, float one_minus_beta1, float beta2, float one_minus_beta2, float sqrt_bias2, float eps,
                 float step_size) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/nets/tanh_rows.h"
+#include "common/target_clones.h"
 
 namespace macmappo::common {
 namespace {
@@ -116,7 +117,7 @@ MACMAPPO_INLINE void ForwardRowsOf(const float* __restrict z, const float* __res
   }
 }
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+MACMAPPO_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
 void ForwardRows(const float* __restrict z, const float* __restrict w, const float* __restrict b, int64_t rows,
                  int64_t per_group, int64_t h, NormAct act, float* __restrict y, float* __restrict a,
                  float* __restrict mean_out, float* __restrict rstd_out) {
@@ -182,7 +183,7 @@ MACMAPPO_INLINE void BackwardRowsOf(const float* __restrict gy, const float* __r
   }
 }
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+MACMAPPO_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
 void BackwardRows(const float* __restrict gy, const float* __restrict a, const float* __restrict mean,
                   const float* __restrict rstd, const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
                   NormAct act, float* __restrict gz, float* __restrict gw, float* __restrict gb) {

@@ -3,6 +3,7 @@
 // estimate (vrcp14ps on AVX-512) and one Newton step, 4-5x the throughput of vdivps, which set
 // the fused op's forward pace.
 #include "common/nets/tanh_rows.h"
+#include "common/target_clones.h"
 
 namespace macmappo::common {
 namespace {
@@ -32,7 +33,7 @@ inline __attribute__((always_inline)) float Tanh(float x) {
 
 }  // namespace
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+MACMAPPO_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
 void TanhValues(const float* __restrict z, float* __restrict a, int64_t n) {
 #pragma omp simd
   for (int64_t j = 0; j < n; ++j) a[j] = Tanh(z[j]);

@@ -1,4 +1,5 @@
 #include "common/policy/eigen_actor.h"
+#include "common/target_clones.h"
 
 #include <Eigen/QR>
 
@@ -44,7 +45,7 @@ typedef float V16 __attribute__((vector_size(64)));
 // in blocks of 16 with 8 rows at a time keep their sums in registers over the whole input (one
 // weight load feeds 8 multiply-adds); the rest goes one output at a time. Built for AVX-512,
 // AVX2 and plain x86-64, chosen at load time by the CPU (GCC function multiversioning).
-__attribute__((target_clones("avx512f", "avx2", "default")))
+MACMAPPO_TARGET_CLONES("avx512f", "avx2", "default")
 void LinearRows(const float* __restrict x, int64_t rows, int in, const float* __restrict wt,
                 const float* __restrict bias, int out, float* __restrict y, int64_t y_stride) {
   constexpr int kRows = 8;
