@@ -126,107 +126,176 @@ LONG_HORIZON=(
   # the config shipped before session 16 (constant learning rate), 3 seeds
   "spread100_primitive_lrconst|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant eval_every_episodes=500"
   "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
+  # the config shipped in session 17 (width 64, constant learning rate, 10 epochs), 3 seeds: the
+  # target rows until session 18
+  "spread100_macro_s17|configs/simple_spread_100_macro.conf|2000000|hidden=64 lr_schedule=constant ppo_epochs=10"
   # the configs shipped in session 16 (4-step macro-actions all re-planning together; evaluation
   # every 500 episodes), 3 seeds each: the target rows until session 17
-  "spread100_macro_s16|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_s16|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   "spread100_primitive_s16|configs/simple_spread_100_primitive.conf|2000000|eval_every_episodes=500"
   # the shipped config with waypoints up to 0.5 away (session 16's first 4-step config), 3 seeds
-  "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # the shipped config as the build of 4ecf490 trained it, with the pacing of a share per version
   # (rerun with a later build, this entry trains the pacing by consumption like the shipped one)
-  "spread100_macro_pace_before|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_pace_before|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # the config shipped before session 16 (5-step macro-actions, the default initial noise), 3 seeds
-  "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 stagger_start=false eval_every_episodes=500"
+  "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
-  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_primitive_e15|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant ppo_epochs=15 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
-  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 observe_waypoints=on stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_wp|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 observe_waypoints=on stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_primitive_mb2|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant num_minibatches=2 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
-  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 decision_cost=0.05 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 decision_cost=0.05 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4 eval_every_episodes=500|1"
-  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_mapping=absolute waypoint_scale=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_mapping=absolute waypoint_scale=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # session 16: the macro config's update schedule (constant batches instead of the growing one, the
   # primitive winner's learning rate, more epochs), against as many primitive variants
-  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size_end=0 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=3200 batch_size_end=0 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 lr=1e-3 critic_lr=1e-3 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 ppo_epochs=15 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 avoid_radius=0 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=9600 batch_size_end=0 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size_end=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=3200 batch_size_end=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lr1e-3|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 lr=1e-3 critic_lr=1e-3 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_e15|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 ppo_epochs=15 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant|1"
+  "spread100_macro_noavoid|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 avoid_radius=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_b9600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=9600 batch_size_end=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # a stiffer waypoint controller: pd_kp=20 pd_kd=1.5 makes the linearized PD loop deadbeat (both
   # poles at 0 with MPE's damping 0.25, sensitivity 5, dt 0.1), kp=10 kd=1.25 and kp=6 kd=1 between
-  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=20 pd_kd=1.5 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=10 pd_kd=1.25 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=6 pd_kd=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=20 pd_kd=1.5 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_kp10|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=10 pd_kd=1.25 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_kp6|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 pd_kp=6 pd_kd=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # exploration noise: a waypoint's noise is held for 5 steps
-  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 entropy_coef=0 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 gamma=0.95 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1.5 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-2 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_ent0|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 entropy_coef=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 gamma=0.95 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1.5 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-2|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-2 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # the PD loop whose rest point (pos + 0.3 vel with MPE's damping) reaches the waypoint in one step
   # in the linear region (kp=5 kd=1.5: poles 0 and 0.75, no overshoot), with the lower initial noise
-  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # the deadbeat loop with the lower initial noise (kp=20 starts braking 0.2 before the waypoint at
   # full speed, near the time-optimal arrival), with the 0.5 and 1.0 waypoint radii
-  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp20|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1_kp20_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=20 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # the rest-point loop with waypoints up to 1 away: full force until the rest point nears the waypoint
-  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128 stagger_start=false eval_every_episodes=500 lr_schedule=constant ppo_epochs=10|1"
   # quadratic waypoints (waypoint_mapping=relative_quadratic, new this session): far waypoints for
   # the approach, fine ones near the agent
-  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_quad_r1_kp3|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # a learned duration up to 16 steps with a deliberation cost (the lower initial noise): re-plan
   # while approaching, hold long at the landmark
-  "spread100_macro_ld16_dc0.02|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.02 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_ld16_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.03 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_ld16_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.05 stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_ld8_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=8 decision_cost=0.03 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_ld16_dc0.02|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.02 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_ld16_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.03 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_ld16_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=16 decision_cost=0.05 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_ld8_dc0.03|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 learned_duration=true max_macro_steps=8 decision_cost=0.03 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # annealing (both to 0 at the budget) for the final precision
-  "spread100_macro_lstd-1_lrlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 lr_schedule=linear stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_entlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 entropy_schedule=linear stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_kp5_r1_lrlin|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 lr_schedule=linear stagger_start=false eval_every_episodes=500|1"
-  "spread100_macro_lstd-1_m4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.01 log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 stagger_start=false eval_every_episodes=500|1"
+  "spread100_macro_lstd-1_lrlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 lr_schedule=linear stagger_start=false eval_every_episodes=500 hidden=64 ppo_epochs=10|1"
+  "spread100_macro_lstd-1_entlin|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 entropy_schedule=linear stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_lstd-1_kp5_r1_lrlin|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 lr_schedule=linear stagger_start=false eval_every_episodes=500 hidden=64 ppo_epochs=10|1"
+  "spread100_macro_lstd-1_m4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.01 log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # ... with reaching hardly ever ending a macro-action early (3 seeds; in evaluation 5 of 75 per
   # episode still end on reaching the waypoint at rest: the shipped config has reach_tolerance=1e-9)
-  "spread100_macro_m4_rt1e-4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.0001 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_rt1e-4|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 reach_tolerance=0.0001 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # 3-seed checks of the shipped config's neighbours (the primitive ones below get as many)
-  "spread100_macro_m4_r0.75|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
-  "spread100_macro_m4_kp5_r1|configs/simple_spread_100_macro.conf|2000000|pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
-  "spread100_macro_m4_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 gamma=0.95 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_r0.75|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
+  "spread100_macro_m4_kp5_r1|configs/simple_spread_100_macro.conf|2000000|pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
+  "spread100_macro_m4_g0.95|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 gamma=0.95 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # constant batches that are whole waves per worker (2 workers x 8 envs x 100 steps = 1,600): the
   # growing batch's shares (e.g. 1,200 of a 2,400 batch) are not, and with every macro-action 4
   # steps the envs end their episodes in the same decision round, so each worker handed in whole
   # waves past its share and the excess aged past max_policy_lag (lag 2-4, 7.5% stale; the
   # pacing below episode granularity, docs/architecture.md)
-  "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
-  "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
+  "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # session 17: the avoidance push on the shipped 4-step config (collisions are a cost, not in the
   # score; the push keeps agents off landmarks closer than 2 x size + avoid_radius)
-  "spread100_macro_m4_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
-  "spread100_macro_m4_avoid0.05|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0.05 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_m4_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_m4_avoid0.05|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0.05 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # session 17: the min_time controller (full force, full braking, stops on the waypoint)
-  "spread100_macro_mt|configs/simple_spread_100_macro.conf|2000000|controller=min_time stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_mt|configs/simple_spread_100_macro.conf|2000000|controller=min_time stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # ... which lands exactly on its waypoint, so reach_tolerance 1e-9 ended macro-actions early (3.5
   # steps in training): with reach_tolerance=0 (new: reaching never ends one) every one is 4 steps
-  "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # session 17: GAE's lambda applies per macro-action (lambda 0.95 over 4-step macro-actions is
   # 0.987 per primitive step); minibatches; clipping. Primitive: the same lambdas.
   # stagger_start (new): the agents' 4-step macro-actions re-plan at different steps
-  "spread100_macro_stagger|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500"
+  "spread100_macro_stagger|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # ... with 5-step caps (first macro-actions 5, 4, 3: every duration >= 4 on average)
-  "spread100_macro_stagger_m5|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=5 comm_hold_steps=5 eval_every_episodes=500"
+  "spread100_macro_stagger_m5|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=5 comm_hold_steps=5 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # ... with the evaluation grid of the shipped configs (every 200 episodes), 3 seeds
-  "spread100_macro_stagger_m5_e200|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=5 comm_hold_steps=5"
-  "spread100_macro_gae0.8|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.8 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
-  "spread100_macro_gae0.9|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.9 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
-  "spread100_macro_mb4|configs/simple_spread_100_macro.conf|2000000|num_minibatches=4 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
-  "spread100_macro_clip0.3|configs/simple_spread_100_macro.conf|2000000|clip=0.3 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500|1"
+  "spread100_macro_stagger_m5_e200|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=5 comm_hold_steps=5 hidden=64 lr_schedule=constant ppo_epochs=10"
+  "spread100_macro_gae0.8|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.8 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_gae0.9|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.9 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_mb4|configs/simple_spread_100_macro.conf|2000000|num_minibatches=4 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  "spread100_macro_clip0.3|configs/simple_spread_100_macro.conf|2000000|clip=0.3 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
+  # session 18: the learning-rate schedule that gave primitive its last 0.012 (linear to 0 at the
+  # budget), the width, entropy, epochs and initial noise on the shipped 4-step config, 3 seeds each
+  "spread100_macro_lrlin|configs/simple_spread_100_macro.conf|2000000|lr_schedule=linear hidden=64 ppo_epochs=10"
+  "spread100_macro_lr1e-3_lrlin|configs/simple_spread_100_macro.conf|2000000|lr=1e-3 critic_lr=1e-3 lr_schedule=linear hidden=64 ppo_epochs=10"
+  "spread100_macro_h128|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=constant ppo_epochs=10"
+  "spread100_macro_ent0.005|configs/simple_spread_100_macro.conf|2000000|entropy_coef=0.005 hidden=64 lr_schedule=constant ppo_epochs=10"
+  "spread100_macro_e5|configs/simple_spread_100_macro.conf|2000000|ppo_epochs=5 hidden=64 lr_schedule=constant"
+  "spread100_macro_lstd-0.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-0.5 hidden=64 lr_schedule=constant ppo_epochs=10"
+  # ... the best two (linear schedule, width 128) together, with fewer epochs, wider, deeper
+  "spread100_macro_h128_lrlin|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=10"
+  "spread100_macro_h128_lrlin_e5|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5"
+  "spread100_macro_h256_lrlin|configs/simple_spread_100_macro.conf|2000000|hidden=256 lr_schedule=linear ppo_epochs=10"
+  "spread100_macro_h128_l3_lrlin|configs/simple_spread_100_macro.conf|2000000|hidden=128 layers=3 lr_schedule=linear ppo_epochs=10"
+  "spread100_macro_lrlin_e5|configs/simple_spread_100_macro.conf|2000000|lr_schedule=linear ppo_epochs=5 hidden=64"
+  # ... around the best (width 128, linear schedule, 5 epochs): 3 epochs, one minibatch, a larger
+  # learning rate, larger late batches
+  "spread100_macro_h128_lrlin_e3|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=3"
+  "spread100_macro_h128_lrlin_e5_mb1|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 num_minibatches=1"
+  "spread100_macro_h128_lrlin_e5_lr1e-3|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 lr=1e-3 critic_lr=1e-3"
+  "spread100_macro_h128_lrlin_e5_bend14400|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 batch_size_end=14400"
+  # ... with the session-17 single-seed gains (a weaker avoidance push, GAE lambda 0.9), 6 epochs,
+  # less entropy
+  "spread100_macro_h128_lrlin_e5_avoid0.05|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 avoid_radius=0.05"
+  "spread100_macro_h128_lrlin_e5_gae0.9|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 gae_lambda=0.9"
+  "spread100_macro_h128_lrlin_e6|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=6"
+  "spread100_macro_h128_lrlin_e5_ent0.005|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 entropy_coef=0.005"
+  # ... with the episode's time observed, the agent id in the actor's input, a faster critic
+  "spread100_macro_h128_lrlin_e5_time|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 observe_time=on"
+  "spread100_macro_h128_lrlin_e5_agentid|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 actor_agent_id=true"
+  "spread100_macro_h128_lrlin_e5_clr1.5e-3|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 critic_lr=1.5e-3"
+  # session 18: primitive's own axes for the same tuning budget as macro's (macro had 58 spread_100
+  # configs, primitive 22): clipping, entropy, learning rates (actor and critic), batch, epochs,
+  # width, depth, activation, GAE, KL stop, gradient norm, value-loss settings, agent id, feature
+  # norm, observed time, envs, entropy schedule, gamma, policy lag; seed 1 each
+  "spread100_primitive_clip0.1|configs/simple_spread_100_primitive.conf|2000000|clip=0.1|1"
+  "spread100_primitive_clip0.3|configs/simple_spread_100_primitive.conf|2000000|clip=0.3|1"
+  "spread100_primitive_ent0.005|configs/simple_spread_100_primitive.conf|2000000|entropy_coef=0.005|1"
+  "spread100_primitive_ent0.02|configs/simple_spread_100_primitive.conf|2000000|entropy_coef=0.02|1"
+  "spread100_primitive_lr1.5e-3|configs/simple_spread_100_primitive.conf|2000000|lr=1.5e-3 critic_lr=1.5e-3|1"
+  "spread100_primitive_lr5e-4|configs/simple_spread_100_primitive.conf|2000000|lr=5e-4 critic_lr=5e-4|1"
+  "spread100_primitive_lr2e-3_lrlin|configs/simple_spread_100_primitive.conf|2000000|lr=2e-3 critic_lr=2e-3|1"
+  "spread100_primitive_clr2e-3|configs/simple_spread_100_primitive.conf|2000000|critic_lr=2e-3|1"
+  "spread100_primitive_clr5e-4|configs/simple_spread_100_primitive.conf|2000000|critic_lr=5e-4|1"
+  "spread100_primitive_b2400|configs/simple_spread_100_primitive.conf|2000000|batch_size=2400|1"
+  "spread100_primitive_b4800|configs/simple_spread_100_primitive.conf|2000000|batch_size=4800|1"
+  "spread100_primitive_bgrow_lrlin|configs/simple_spread_100_primitive.conf|2000000|batch_size_end=9600|1"
+  "spread100_primitive_e7|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=7|1"
+  "spread100_primitive_e12|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=12|1"
+  "spread100_primitive_h96|configs/simple_spread_100_primitive.conf|2000000|hidden=96|1"
+  "spread100_primitive_l3|configs/simple_spread_100_primitive.conf|2000000|layers=3|1"
+  "spread100_primitive_relu|configs/simple_spread_100_primitive.conf|2000000|activation=relu|1"
+  "spread100_primitive_gae0.97|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.97|1"
+  "spread100_primitive_gae0.85|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.85|1"
+  "spread100_primitive_tkl0.02|configs/simple_spread_100_primitive.conf|2000000|target_kl=0.02|1"
+  "spread100_primitive_gn0.5|configs/simple_spread_100_primitive.conf|2000000|max_grad_norm=0.5|1"
+  "spread100_primitive_gn1|configs/simple_spread_100_primitive.conf|2000000|max_grad_norm=1|1"
+  "spread100_primitive_noclipv|configs/simple_spread_100_primitive.conf|2000000|clip_value_loss=false|1"
+  "spread100_primitive_nohuber|configs/simple_spread_100_primitive.conf|2000000|use_huber=false|1"
+  "spread100_primitive_novn|configs/simple_spread_100_primitive.conf|2000000|use_valuenorm=false|1"
+  "spread100_primitive_agentid|configs/simple_spread_100_primitive.conf|2000000|actor_agent_id=true|1"
+  "spread100_primitive_nofn|configs/simple_spread_100_primitive.conf|2000000|feature_norm=false|1"
+  "spread100_primitive_time|configs/simple_spread_100_primitive.conf|2000000|observe_time=on|1"
+  "spread100_primitive_n16|configs/simple_spread_100_primitive.conf|2000000|num_envs=16|1"
+  "spread100_primitive_lrlin_entlin|configs/simple_spread_100_primitive.conf|2000000|entropy_schedule=linear|1"
+  "spread100_primitive_g0.85|configs/simple_spread_100_primitive.conf|2000000|gamma=0.85|1"
+  "spread100_primitive_lag2|configs/simple_spread_100_primitive.conf|2000000|max_policy_lag=2|1"
   "spread100_primitive_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99 eval_every_episodes=500|1"
   "spread100_primitive_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9 eval_every_episodes=500|1"
   # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
@@ -297,6 +366,13 @@ LONG_HORIZON=(
   "reference100_macro_lstd-2|configs/simple_reference_100_macro.conf|2000000|log_std_init=-2 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
   # ... the categorical comm head with the lower noise, reaching never ending a macro-action early
   # (every one 5 steps, in evaluation too), 3 seeds
+  # session 18: spread_100's findings (width 128, linear schedule) and faster early learning (the
+  # env steps to 0.7: a larger learning rate, smaller batches, more entropy for the comm head), 3 seeds
+  "reference100_macro_h128|configs/simple_reference_100_macro.conf|2000000|hidden=128"
+  "reference100_macro_h128_lrlin|configs/simple_reference_100_macro.conf|2000000|hidden=128 lr_schedule=linear"
+  "reference100_macro_lr1e-3|configs/simple_reference_100_macro.conf|2000000|lr=1e-3 critic_lr=1e-3"
+  "reference100_macro_b1600|configs/simple_reference_100_macro.conf|2000000|batch_size=1600"
+  "reference100_macro_ent0.02|configs/simple_reference_100_macro.conf|2000000|entropy_coef=0.02"
   "reference100_macro_lstd-1_catcomm_rt|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical reach_tolerance=1e-9 end_on_comm_change=false"
   "reference100_macro_spread16|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 reach_tolerance=1e-9 waypoint_radius=0.75 comm_head=gaussian end_on_comm_change=false|1"
   # the 25-step comm tasks (their primitive runs and the shipped macro ones are docs/results.md's,
