@@ -260,6 +260,12 @@ LONG_HORIZON=(
   "spread100_macro_h128_lrlin_e5_time|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 observe_time=on"
   "spread100_macro_h128_lrlin_e5_agentid|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 actor_agent_id=true"
   "spread100_macro_h128_lrlin_e5_clr1.5e-3|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 critic_lr=1.5e-3"
+  # ... on the shipped config (session 18's): smaller policy steps (clip 0.15, a KL stop at 0.01),
+  # less initial noise, waypoints up to 1 away
+  "spread100_macro_s18_clip0.15|configs/simple_spread_100_macro.conf|2000000|clip=0.15"
+  "spread100_macro_s18_tkl0.01|configs/simple_spread_100_macro.conf|2000000|target_kl=0.01"
+  "spread100_macro_s18_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1.5"
+  "spread100_macro_s18_r1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=1"
   # session 18: primitive's own axes for the same tuning budget as macro's (macro had 58 spread_100
   # configs, primitive 22): clipping, entropy, learning rates (actor and critic), batch, epochs,
   # width, depth, activation, GAE, KL stop, gradient norm, value-loss settings, agent id, feature
@@ -296,6 +302,8 @@ LONG_HORIZON=(
   "spread100_primitive_lrlin_entlin|configs/simple_spread_100_primitive.conf|2000000|entropy_schedule=linear|1"
   "spread100_primitive_g0.85|configs/simple_spread_100_primitive.conf|2000000|gamma=0.85|1"
   "spread100_primitive_lag2|configs/simple_spread_100_primitive.conf|2000000|max_policy_lag=2|1"
+  # ... and 3 seeds of the best of them (a critic learning rate of 2e-3)
+  "spread100_primitive_3s_clr2e-3|configs/simple_spread_100_primitive.conf|2000000|critic_lr=2e-3"
   "spread100_primitive_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99 eval_every_episodes=500|1"
   "spread100_primitive_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9 eval_every_episodes=500|1"
   # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
@@ -316,14 +324,20 @@ LONG_HORIZON=(
   "spread100_primitive_3s_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 eval_every_episodes=500"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
+  # the config shipped until session 18 (5-step holds, width 64, 10 epochs, constant rates), 3 seeds
+  "spread_n6_50_macro_s17|configs/simple_spread_n6_50_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant"
   "spread_n6_50_primitive_g0.9|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.9|1"
-  "spread_n6_50_macro_learned8|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8|1"
+  "spread_n6_50_macro_learned8|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
   "spread_n6_50_primitive_e15|configs/simple_spread_n6_50_primitive.conf|2000000|ppo_epochs=15 gamma=0.9|1"
-  "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on|1"
+  "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
   "spread_n6_50_primitive_mb2|configs/simple_spread_n6_50_primitive.conf|2000000|num_minibatches=2 gamma=0.9|1"
-  "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05|1"
+  "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
   # session 16: the lower initial noise of the other tasks' findings
-  "spread_n6_50_macro_lstd-1|configs/simple_spread_n6_50_macro.conf|2000000|log_std_init=-1|1"
+  "spread_n6_50_macro_lstd-1|configs/simple_spread_n6_50_macro.conf|2000000|log_std_init=-1 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
+  # session 18: spread_100's shipped macro settings (4-step holds never ended early, the lower
+  # noise, waypoints up to 0.75, width 128, 5 epochs, the linear schedule) are shipped now (their 3
+  # seeds are spread_n6_50_macro's); the last three alone
+  "spread_n6_50_macro_h128_lrlin_e5|configs/simple_spread_n6_50_macro.conf|2000000|hidden=128 ppo_epochs=5 lr_schedule=linear max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
   # the config shipped in session 16 (width 64), 3 seeds
   "reference100_primitive_s16|configs/simple_reference_100_primitive.conf|2000000|hidden=64"
