@@ -334,9 +334,12 @@ LONG_HORIZON=(
   "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
   # session 16: the lower initial noise of the other tasks' findings
   "spread_n6_50_macro_lstd-1|configs/simple_spread_n6_50_macro.conf|2000000|log_std_init=-1 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
-  # session 18: spread_100's shipped macro settings (4-step holds never ended early, the lower
-  # noise, waypoints up to 0.75, width 128, 5 epochs, the linear schedule) are shipped now (their 3
-  # seeds are spread_n6_50_macro's); the last three alone
+  # session 18: spread_100's shipped macro settings (holds never ended early, the lower noise,
+  # waypoints up to 0.75, width 128, 5 epochs, the linear schedule) with 5-step caps are shipped
+  # now (their 3 seeds are spread_n6_50_macro's); the last three alone
+  # ... with 4-step caps as on spread_100: 50 steps in 4-step holds end in a 2-step flush (3.85
+  # steps per macro-action, under the duration target), so the shipped config holds 5
+  "spread_n6_50_macro_m4|configs/simple_spread_n6_50_macro.conf|2000000|max_macro_steps=4 comm_hold_steps=4"
   "spread_n6_50_macro_h128_lrlin_e5|configs/simple_spread_n6_50_macro.conf|2000000|hidden=128 ppo_epochs=5 lr_schedule=linear max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
   # the config shipped in session 16 (width 64), 3 seeds
