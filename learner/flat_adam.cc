@@ -1,10 +1,11 @@
 #include "learner/flat_adam.h"
-#include "common/target_clones.h"
 
 #include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <string>
+
+#include "common/target_clones.h"
 
 namespace macmappo::learner {
 namespace {

@@ -1,5 +1,4 @@
 #include "common/policy/eigen_actor.h"
-#include "common/target_clones.h"
 
 #include <Eigen/QR>
 
@@ -8,6 +7,8 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+
+#include "common/target_clones.h"
 
 namespace macmappo::common {
 namespace {
