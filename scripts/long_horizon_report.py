@@ -152,7 +152,7 @@ def main():
         "reaching a waypoint within reach_tolerance ends a macro-action early, which the deterministic policy does "
         "more often). Means over seeds (± std over seeds).",
         "",
-        "Tuning budget: see the notes below (what was tried, and how many runs each mode got per task).",
+        "Tuning budget: the table \"Tuning budget\" below counts the runs each mode got per task; the notes say what was tried.",
         "",
         "| experiment | task | mode | seeds | env steps | eval (mean ± std) | normalized (mean ± std) | duration | "
         "eval duration | macro-actions / ep | collisions / ep | env steps to 0.7 | s to 0.7 | s to 0.9 | train env steps/s |",
@@ -205,7 +205,7 @@ def main():
         norm = lambda v: (v - a["random"]) / (a["scripted"] - a["random"])
         prim = [norm(r["eval"][a["metric"] + "_mean"]) for r in old if r["experiment"] == prim_name]
         shipped = [norm(r["eval"][a["metric"] + "_mean"]) for r in old if r["experiment"] == macro_name]
-        ours = [n for n in exps if exps[n][0]["task"] == t]
+        ours = [n for n in exps if exps[n][0]["task"] == t and exps[n][0]["kv"].get("mode") == "macro"]
         if not prim or not ours:
             continue
         pm = mean_std(prim)
@@ -221,6 +221,27 @@ def main():
                   "A variant row that names no change is the shipped config run by the binary that chose it.", "",
                   "| task | macro | primitive | shipped macro (docs/results.md) | macro - primitive (>= -0.03) |",
                   "|---|---|---|---|---|"] + short_lines
+    # issue 22 item 4: every run each mode got per task (the sweep and the seeds of what shipped)
+    lines += ["", "## Tuning budget (issue 22, item 4): runs per task and mode", "",
+              "Every trained run of the tables above, counted from the runs themselves (`docs/data/long_horizon_runs.json`): "
+              "runs = trained seeds, configs = distinct resolved configs (config hash, seeds aside); for the 25-step comm "
+              "tasks the 3-seed runs of docs/results.md (`docs/data/results_runs.json`) are added to both modes.", "",
+              "| task | macro runs | macro configs | primitive runs | primitive configs | primitive - macro runs |",
+              "|---|---|---|---|---|---|"]
+    count = {}
+    for row in summary:
+        key = (row["task"], row["eval"].get("mode"))
+        count.setdefault(key, []).append(row["config_hash"])
+    for t, names in SHORT.items():
+        for r in old:
+            if r["experiment"] in names:
+                count.setdefault((t, "primitive" if r["experiment"] == names[0] else "macro"), []).append(
+                    r.get("config_hash", r["experiment"]))
+    for t in LONG + tuple(SHORT):
+        mac, pri = count.get((t, "macro"), []), count.get((t, "primitive"), [])
+        if mac or pri:
+            lines.append("| %s | %d | %d | %d | %d | %+d |" % (t, len(mac), len(set(mac)), len(pri), len(set(pri)),
+                                                           len(pri) - len(mac)))
     # the hand-written part (what the figures say, what was tried), as it is
     notes = os.path.join(os.path.dirname(out_md), "results_long_horizon_notes.md")
     if os.path.exists(notes):
