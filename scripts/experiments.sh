@@ -461,14 +461,14 @@ LONG_HORIZON=(
   "spread100_primitive_w128|configs/simple_spread_100_primitive.conf|2000000|hidden=128|1"
   "spread100_primitive_w160|configs/simple_spread_100_primitive.conf|2000000|hidden=160|1"
   "spread100_primitive_h96_l3|configs/simple_spread_100_primitive.conf|2000000|layers=3|1"
-  # not run yet (session 19 stopped here; the next session runs them: primitive spread_100 is still
-  # 68 runs behind macro, the "Tuning budget" table of docs/results_long_horizon.md)
   "spread100_primitive_h96_relu|configs/simple_spread_100_primitive.conf|2000000|activation=relu|1"
   "spread100_primitive_h96_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9|1"
   "spread100_primitive_h96_gae0.97|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.97|1"
   "spread100_primitive_h96_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99|1"
   "spread100_primitive_h96_g0.85|configs/simple_spread_100_primitive.conf|2000000|gamma=0.85|1"
   "spread100_primitive_h96_g0.95|configs/simple_spread_100_primitive.conf|2000000|gamma=0.95|1"
+  # not run yet (session 19 stopped here; the next session runs them: primitive spread_100 is still
+  # 62 runs behind macro, the "Tuning budget" table of docs/results_long_horizon.md)
   "spread100_primitive_h96_tkl0.02|configs/simple_spread_100_primitive.conf|2000000|target_kl=0.02|1"
   "spread100_primitive_h96_gn0.5|configs/simple_spread_100_primitive.conf|2000000|max_grad_norm=0.5|1"
   "spread100_primitive_h96_gn1|configs/simple_spread_100_primitive.conf|2000000|max_grad_norm=1|1"
