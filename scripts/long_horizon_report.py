@@ -235,8 +235,11 @@ def main():
     for t, names in SHORT.items():
         for r in old:
             if r["experiment"] in names:
-                count.setdefault((t, "primitive" if r["experiment"] == names[0] else "macro"), []).append(
-                    r.get("config_hash", r["experiment"]))
+                # hashed as this report hashes (results_report.py keeps the later keys' defaults in)
+                cfg = os.path.join(os.path.dirname(os.path.abspath(runs_dir)), "experiments", r["experiment"],
+                                   "seed_%d" % r["seed"], "config.txt")
+                h = config_hash(read_kv(cfg)) if os.path.exists(cfg) else r["config_hash"]
+                count.setdefault((t, "primitive" if r["experiment"] == names[0] else "macro"), []).append(h)
     for t in LONG + tuple(SHORT):
         mac, pri = count.get((t, "macro"), []), count.get((t, "primitive"), [])
         if mac or pri:
