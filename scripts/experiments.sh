@@ -484,12 +484,12 @@ LONG_HORIZON=(
   # ... the loss and optimizer settings, the action parameterization (continuous forces), longer
   # and shorter updates, and the pairs of single-seed winners; then 3-seed checks of the four
   # single-seed runs that reached 0.7 soonest or ended highest (h96_clip0.1, h96_lr1.5e-3, h96_mb2,
-  # h96_b2400: their entries above, no longer "|1")
+  # h96_b2400: their entries above, no longer "|1"), and of the best of these (h96_huber1)
   "spread100_primitive_h96_adam1e-8|configs/simple_spread_100_primitive.conf|2000000|adam_eps=1e-8|1"
   "spread100_primitive_h96_noadvnorm|configs/simple_spread_100_primitive.conf|2000000|advantage_norm=false|1"
   "spread100_primitive_h96_noclipv|configs/simple_spread_100_primitive.conf|2000000|clip_value_loss=false|1"
   "spread100_primitive_h96_nohuber|configs/simple_spread_100_primitive.conf|2000000|use_huber=false|1"
-  "spread100_primitive_h96_huber1|configs/simple_spread_100_primitive.conf|2000000|huber_delta=1|1"
+  "spread100_primitive_h96_huber1|configs/simple_spread_100_primitive.conf|2000000|huber_delta=1"
   "spread100_primitive_h96_vc0.5|configs/simple_spread_100_primitive.conf|2000000|value_loss_coef=0.5|1"
   "spread100_primitive_h96_vnb0.999|configs/simple_spread_100_primitive.conf|2000000|valuenorm_beta=0.999|1"
   "spread100_primitive_h96_sharedcritic|configs/simple_spread_100_primitive.conf|2000000|critic_per_agent=false|1"
