@@ -28,6 +28,8 @@ ANCHORS = {
 
 # the project's own anchors (scripts/anchors.sh): a uniformly random primitive policy and the
 # scripted policy, per task; a run's task is its scenario with its episode length (and N)
+# the metrics.csv column of the periodic evaluation for each anchors.json metric
+CURVE_OF_METRIC = {"team_return": "eval_team_return", "return": "eval_return"}
 ANCHORS_FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "data", "anchors.json")
 TASK_OF = {("simple", "25", None): "simple", ("simple_spread", "25", "3"): "spread",
            ("simple_reference", "25", None): "reference", ("simple_speaker_listener", "25", None): "speaker_listener",
@@ -115,19 +117,30 @@ def config_hash(kv):
     return hashlib.sha256(body.encode()).hexdigest()[:16]
 
 
-def eval_curve(metrics_path, column):
-    """(eval_env_steps, value) at every change of the reported periodic evaluation."""
-    curve, last = [], None
+def eval_curve(metrics_path, column, with_wall=False):
+    """(eval_env_steps, value) at every change of the reported periodic evaluation; with_wall: also
+    the run's wall-clock seconds when each was logged, as a second list."""
+    curve, wall, last = [], [], None
     with open(metrics_path) as f:
         for row in csv.DictReader(f):
             v = row.get(column, "")
-            if v == "":
+            if v in ("", "nan"):
                 continue
             point = (int(float(row.get("eval_env_steps") or row["env_steps"])), float(v))
             if point != last:
                 curve.append(list(point))
+                wall.append(round(float(row["wall_s"]), 2))
                 last = point
-    return curve
+    return (curve, wall) if with_wall else curve
+
+
+def seconds_to(curve, wall, t, level):
+    """The run's wall-clock seconds at the first periodic evaluation whose score, normalized with the
+    task's project anchors t (random, scripted), reaches `level`; None if none does."""
+    for (steps, v), w in zip(curve, wall):
+        if (v - t["random"]) / (t["scripted"] - t["random"]) >= level:
+            return w
+    return None
 
 
 def main():
@@ -154,10 +167,12 @@ def main():
             binary = os.path.join(d, "binary.sha256")
             scen = kv.get("scenario", "?")
             column = ANCHORS[scen]["curve"] if scen in ANCHORS else "eval_return"
+            curve, wall = eval_curve(os.path.join(d, "metrics.csv"), column, with_wall=True)
+            seeds[-1]["curve"], seeds[-1]["wall"] = curve, wall
             summary.append({"experiment": name, "seed": int(kv.get("seed", "0")), "config_hash": config_hash(kv),
                             "binary_sha256": open(binary).read().strip() if os.path.exists(binary) else None,
                             "env_steps": acc.get("env_steps"), "eval": ev,
-                            "eval_curve_column": column, "eval_curve": eval_curve(os.path.join(d, "metrics.csv"), column)})
+                            "eval_curve_column": column, "eval_curve": curve, "eval_curve_wall_s": wall})
         if not seeds:
             continue
         kv = seeds[0]["kv"]
@@ -193,6 +208,9 @@ def main():
             t = task_anchors[task]
             tm = mean_std([s["eval"][t["metric"] + "_mean"] for s in seeds])[0]
             row["scripted_score"] = (tm - t["random"]) / (t["scripted"] - t["random"])
+            # the eval curve's column is the anchors' metric (team or mean agent return)
+            if (ANCHORS[scenario]["curve"] if scenario in ANCHORS else "eval_return") == CURVE_OF_METRIC[t["metric"]]:
+                row["seconds"] = {lv: [seconds_to(sd["curve"], sd["wall"], t, lv) for sd in seeds] for lv in (0.7, 0.9)}
         if anchor:
             row["score"] = normalize(m, anchor)
             reach = [first_reach(os.path.join(s["dir"], "metrics.csv"), anchor["curve"], anchor, 0.7) for s in seeds]
@@ -200,6 +218,17 @@ def main():
             row["reach07_train"] = [first_reach_train(os.path.join(s["dir"], "metrics.csv"), anchor["train_curve"], anchor, 0.7)
                                     for s in seeds]
         rows.append(row)
+
+    def fmt_seconds(r, level):
+        vals = (r.get("seconds") or {}).get(level)
+        if vals is None:
+            return ""
+        done = [v for v in vals if v is not None]
+        if not done:
+            return "not reached"
+        m = sum(done) / len(done)
+        m = ("%.1f s" if m < 10 else "%.0f s") % m
+        return m if len(done) == len(vals) else "%s (%d of %d seeds)" % (m, len(done), len(vals))
 
     def fmt_reach(r):
         if r is None:
@@ -222,7 +251,10 @@ def main():
         "deterministic evaluation (10 episodes every 5,000 training episodes, ~125k env steps, unless the "
         "experiment's overrides say otherwise) scoring at least 0.7 normalized; (train): the first update where the "
         "mean normalized training return (stochastic policy) of the last 10 updates (16k-96k env steps with the "
-        "batches used here) reaches 0.7, a finer grid.",
+        "batches used here) reaches 0.7, a finer grid. Seconds to 0.7 / 0.9 (scripted): the run's wall-clock seconds "
+        "when the first periodic evaluation whose scripted-normalized score (below) reaches the level was logged, mean "
+        "over seeds (the runs had the machine alone, one at a time; each run's curve with its seconds is in "
+        "`docs/data/results_runs.json`, `eval_curve` and `eval_curve_wall_s`).",
         "",
         "Scenarios without anchors show, in place of the normalized score, the mean return over agents of a "
         "uniformly random primitive policy on the same env (2,000 episodes, `macmappo rollout --policy random "
@@ -235,17 +267,17 @@ def main():
         "--policy scripted`), 2,000 episodes each, with the metric of the task (simple_spread: team return; else "
         "the mean return over agents).",
         "",
-        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | scripted-normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 (eval) | steps to 0.7 (train) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| experiment | scenario | mode | seeds | env steps | eval metric | eval (mean ± std) | normalized | scripted-normalized | return per team | collisions / ep | macro-actions / ep | train env steps/s | steps to 0.7 (eval) | steps to 0.7 (train) | s to 0.7 (scripted) | s to 0.9 (scripted) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     randoms = {}
     for r in rows:
         teams = ", ".join("%s %.2f" % (t, v) for t, v in sorted(r["teams"].items())) if len(r["teams"]) > 1 else ""
-        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %s | %.2f | %.1f | %.0f | %s | %s |" % (
+        lines.append("| %s | %s | %s | %d | %.2fM | %s | %.2f ± %.2f | %s | %s | %s | %.2f | %.1f | %.0f | %s | %s | %s | %s |" % (
             r["name"], r["scenario"], r["mode"], r["seeds"], r["env_steps"] / 1e6, r["metric"], r["value"], r["std"],
             "%.3f" % r["score"] if r["score"] is not None else "random R %.2f" % randoms.setdefault(r["scenario"], random_return(r["scenario"])),
             "%.3f" % r["scripted_score"] if r["scripted_score"] is not None else "", teams, r["collisions"], r["macro"], r["rate"],
-            fmt_reach(r["reach07"]), fmt_reach(r["reach07_train"])))
+            fmt_reach(r["reach07"]), fmt_reach(r["reach07_train"]), fmt_seconds(r, 0.7), fmt_seconds(r, 0.9)))
     if task_anchors:
         lines += ["", "## Anchors of every task (`docs/data/anchors.json`)", "",
                   "Computed in the project, 2,000 episodes each from seed 12345 (`bash scripts/anchors.sh`): a "
