@@ -26,10 +26,11 @@ ANCHORS = {
 }
 
 
-# the project's own anchors (scripts/anchors.sh): a uniformly random primitive policy and the
-# scripted policy, per task; a run's task is its scenario with its episode length (and N)
 # the metrics.csv column of the periodic evaluation for each anchors.json metric
 CURVE_OF_METRIC = {"team_return": "eval_team_return", "return": "eval_return"}
+
+# the project's own anchors (scripts/anchors.sh): a uniformly random primitive policy and the
+# scripted policy, per task; a run's task is its scenario with its episode length (and N)
 ANCHORS_FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "data", "anchors.json")
 TASK_OF = {("simple", "25", None): "simple", ("simple_spread", "25", "3"): "spread",
            ("simple_reference", "25", None): "reference", ("simple_speaker_listener", "25", None): "speaker_listener",
