@@ -11,7 +11,6 @@ hash, binary, final eval JSON, the eval curve as (env steps, wall s, raw, normal
 """
 import csv
 import glob
-import hashlib
 import json
 import math
 import os
@@ -19,7 +18,7 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from results_report import read_kv  # noqa: E402  (config.txt as key=value)
+from results_report import CURVE_OF_METRIC as CURVE, config_hash, read_kv  # noqa: E402  (shared with docs/results.md)
 
 ANCHORS = json.load(open(os.path.join(HERE, "..", "docs", "data", "anchors.json")))
 TASK_OF = {("simple_spread", "100", "3"): "spread_100", ("simple_spread", "50", "6"): "spread_n6_50",
@@ -30,7 +29,6 @@ LONG = ("spread_100", "spread_n6_50", "reference_100")
 RESULTS_RUNS = os.path.join(HERE, "..", "docs", "data", "results_runs.json")
 SHORT = {"reference": ("reference_primitive", "reference_macro"),
          "speaker_listener": ("speaker_listener_primitive", "speaker_listener_macro")}
-CURVE = {"team_return": "eval_team_return", "return": "eval_return"}
 LEVELS = (0.7, 0.9)
 
 
@@ -40,17 +38,6 @@ def mean_std(xs):
         return float("nan"), float("nan")
     m = sum(xs) / len(xs)
     return m, math.sqrt(sum((x - m) ** 2 for x in xs) / len(xs))
-
-
-# keys added after some of the runs, at their defaults: left out of the hash, so that runs of the
-# binaries before and after them hash alike
-LATER_DEFAULTS = {"comm_head": "gaussian", "decision_cost": "0"}
-
-
-def config_hash(kv):
-    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items())
-                     if k not in ("seed", "base_seed") and LATER_DEFAULTS.get(k) != v)
-    return hashlib.sha256(body.encode()).hexdigest()[:16]
 
 
 def one_run(d):
@@ -235,11 +222,8 @@ def main():
     for t, names in SHORT.items():
         for r in old:
             if r["experiment"] in names:
-                # hashed as this report hashes (results_report.py keeps the later keys' defaults in)
-                cfg = os.path.join(os.path.dirname(os.path.abspath(runs_dir)), "experiments", r["experiment"],
-                                   "seed_%d" % r["seed"], "config.txt")
-                h = config_hash(read_kv(cfg)) if os.path.exists(cfg) else r["config_hash"]
-                count.setdefault((t, "primitive" if r["experiment"] == names[0] else "macro"), []).append(h)
+                count.setdefault((t, "primitive" if r["experiment"] == names[0] else "macro"), []).append(
+                    r["config_hash"])
     for t in LONG + tuple(SHORT):
         mac, pri = count.get((t, "macro"), []), count.get((t, "primitive"), [])
         if mac or pri:

@@ -83,18 +83,16 @@ def normalize(v, anchor):
     return (v - anchor["random"]) / (anchor["oracle"] - anchor["random"])
 
 
-def first_reach(metrics_path, column, anchor, level):
-    """Env steps at the first periodic evaluation whose normalized score reaches `level`: those the
-    evaluated weights were trained on (`eval_env_steps`), or, in runs written before that column,
-    those of the update that logged the result (one batch later)."""
-    with open(metrics_path) as f:
-        for row in csv.DictReader(f):
-            v = row.get(column, "")
-            if v == "":
-                continue
-            if normalize(float(v), anchor) >= level:
-                return int(float(row.get("eval_env_steps") or row["env_steps"]))
-    return None
+def first_reach(curve, wall, norm, level):
+    """(env steps, wall s) at the first point of an eval curve (eval_curve(..., with_wall=True))
+    whose score, normalized by `norm`, reaches `level`: the env steps the evaluated weights were
+    trained on (`eval_env_steps`; in runs written before that column, those of the update that
+    logged the result, one batch later) and the run's wall-clock seconds when it was logged.
+    (None, None) if none does."""
+    for (steps, v), w in zip(curve, wall):
+        if norm(v) >= level:
+            return steps, w
+    return None, None
 
 
 def first_reach_train(metrics_path, column, anchor, level, window=10):
@@ -112,9 +110,16 @@ def first_reach_train(metrics_path, column, anchor, level, window=10):
     return None
 
 
+# keys added after some of the runs, at their defaults: left out of the hash, so that runs of the
+# binaries before and after them hash alike
+LATER_DEFAULTS = {"comm_head": "gaussian", "decision_cost": "0"}
+
+
 def config_hash(kv):
-    """sha256 of the resolved config without the seeds: equal for the seeds of one experiment."""
-    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items()) if k not in ("seed", "base_seed"))
+    """sha256 of the resolved config without the seeds: equal for the seeds of one experiment (and
+    for runs of one config by binaries from before and after a key of LATER_DEFAULTS)."""
+    body = "\n".join("%s=%s" % (k, v) for k, v in sorted(kv.items())
+                     if k not in ("seed", "base_seed") and LATER_DEFAULTS.get(k) != v)
     return hashlib.sha256(body.encode()).hexdigest()[:16]
 
 
@@ -133,15 +138,6 @@ def eval_curve(metrics_path, column, with_wall=False):
                 wall.append(round(float(row["wall_s"]), 2))
                 last = point
     return (curve, wall) if with_wall else curve
-
-
-def seconds_to(curve, wall, t, level):
-    """The run's wall-clock seconds at the first periodic evaluation whose score, normalized with the
-    task's project anchors t (random, scripted), reaches `level`; None if none does."""
-    for (steps, v), w in zip(curve, wall):
-        if (v - t["random"]) / (t["scripted"] - t["random"]) >= level:
-            return w
-    return None
 
 
 def main():
@@ -211,11 +207,13 @@ def main():
             row["scripted_score"] = (tm - t["random"]) / (t["scripted"] - t["random"])
             # the eval curve's column is the anchors' metric (team or mean agent return)
             if (ANCHORS[scenario]["curve"] if scenario in ANCHORS else "eval_return") == CURVE_OF_METRIC[t["metric"]]:
-                row["seconds"] = {lv: [seconds_to(sd["curve"], sd["wall"], t, lv) for sd in seeds] for lv in (0.7, 0.9)}
+                scripted = lambda v, t=t: (v - t["random"]) / (t["scripted"] - t["random"])
+                row["seconds"] = {lv: [first_reach(sd["curve"], sd["wall"], scripted, lv)[1] for sd in seeds]
+                                  for lv in (0.7, 0.9)}
         if anchor:
             row["score"] = normalize(m, anchor)
-            reach = [first_reach(os.path.join(s["dir"], "metrics.csv"), anchor["curve"], anchor, 0.7) for s in seeds]
-            row["reach07"] = reach
+            # the eval curve is of anchor["curve"], the column of this scenario's anchors
+            row["reach07"] = [first_reach(sd["curve"], sd["wall"], lambda v: normalize(v, anchor), 0.7)[0] for sd in seeds]
             row["reach07_train"] = [first_reach_train(os.path.join(s["dir"], "metrics.csv"), anchor["train_curve"], anchor, 0.7)
                                     for s in seeds]
         rows.append(row)
