@@ -7,36 +7,36 @@
 #   bash scripts/install_deps.sh --runtime  only what the built binaries load (the image's runtime stage)
 set -euo pipefail
 
+# Every package is named that the build, the tests or the main command use directly (-dev
+# packages included), never left to another package's dependencies or recommendations:
+# scripts/fresh_check.sh proves the list on a minimal Debian 12 root.
+
 # what the binaries load at run time (their libraries pull in the rest): the runtime image
 RUNTIME=(libtorch1.13 libopenblas0-pthread libzmq5 libprotobuf32 libsodium23 libspdlog1.10 libtcmalloc-minimal4)
 BUILD=(
-  cmake g++ make ccache pkg-config
-  libtorch-dev libopenblas0-pthread
+  cmake g++ make ccache pkg-config git
+  libtorch-dev libopenblas-dev libopenblas-pthread-dev libopenblas0-pthread
   libzmq3-dev cppzmq-dev libsodium-dev
   libprotobuf-dev protobuf-compiler
-  libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
+  libeigen3-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev libgoogle-perftools-dev
 )
 
 PACKAGES=(
-  # toolchain
-  cmake g++ make ccache pkg-config
+  # toolchain and the build (cmake/build_info.cmake reads the commit with git)
+  "${BUILD[@]}"
   # libFuzzer targets (scripts/fuzz.sh)
   clang libclang-rt-14-dev
-  # libraries
-  libtorch-dev libopenblas0-pthread
-  libzmq3-dev cppzmq-dev libsodium-dev
-  libprotobuf-dev protobuf-compiler
-  libeigen3-dev libspdlog-dev libgtest-dev libgmock-dev
-  libcli11-dev nlohmann-json3-dev libgloo-dev libxsmm-dev libgoogle-perftools-dev
-  # deployment checks, plots, namespaces for the multi-host test
-  docker-compose gnuplot-nox iproute2
+  # deployment checks, plots, namespaces for the multi-host test, pkill for the crash tests
+  docker-compose gnuplot-nox iproute2 procps
   # the HTML replay test opens the replay in a real headless browser
   chromium
   # a one-node Slurm for the batch script's tests (tests/slurm; root only)
   slurmctld slurmd slurm-client munge
   # experiment reports (scripts/results_report.py), the soak check, the compose test's YAML
   python3 python3-yaml
+  # the fresh-machine check (scripts/fresh_check.sh, run by .ci/run as root)
+  debootstrap
 )
 case "${1:-}" in
   "") ;;

@@ -113,6 +113,11 @@ class ChildProcess {
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait_for(lock, std::chrono::seconds(30), [&] { return exited_; });
   }
+  // Waits up to `timeout` for the exit (without killing it); true when it has exited.
+  bool ExitsWithin(std::chrono::milliseconds timeout) {
+    std::unique_lock<std::mutex> lock(mu_);
+    return cv_.wait_for(lock, timeout, [&] { return exited_; });
+  }
   // Waits up to `timeout` for the exit and the end of its output; returns the exit code, or -1
   // when it was killed by a signal or ran past the timeout (then it is killed, and the log says so).
   int Finish(std::chrono::seconds timeout = kChildWait) {

@@ -93,6 +93,7 @@ class OneNodeSlurm {
     conf.close();
     ctld_ = std::make_unique<ChildProcess>("slurmctld -D -i -f " + conf_path().string());
     slurmd_ = std::make_unique<ChildProcess>("slurmd -D -f " + conf_path().string() + " -N " + node_);
+    WaitForTheNode();
   }
 
   ~OneNodeSlurm() {
@@ -104,7 +105,10 @@ class OneNodeSlurm {
     fs::remove_all(dir_);
   }
 
+  // Why Slurm cannot run on this machine ("" when it can): the test skips with it.
   const std::string& why() const { return why_; }
+  // What went wrong when Slurm should have run but its node never came up ("" when it did).
+  const std::string& failure() const { return failure_; }
   const fs::path& dir() const { return dir_; }
   // The environment prefix that points Slurm's commands at this cluster.
   std::string Env() const { return "env SLURM_CONF=" + conf_path().string() + " "; }
@@ -114,10 +118,37 @@ class OneNodeSlurm {
   }
 
  private:
+  // Waits (bounded) until slurmd has registered the node with slurmctld. A daemon that cannot run
+  // here (slurmd without a cgroup filesystem, as in a chroot) exits within a second: that is a
+  // reason to skip, found at once, instead of jobs that wait for a node until their timeout.
+  void WaitForTheNode() {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < until) {
+      for (auto* daemon : {slurmd_.get(), ctld_.get()}) {
+        if (daemon->ExitsWithin(std::chrono::milliseconds(daemon == slurmd_.get() ? 250 : 0))) {
+          why_ = std::string(daemon == slurmd_.get() ? "slurmd" : "slurmctld") + " cannot run on this machine: " +
+                 OneLineTail(daemon->log() + "\n" + Slurp(dir_ / (daemon == slurmd_.get() ? "slurmd.log" : "slurmctld.log")), 300);
+          return;
+        }
+      }
+      if (Sh(Env() + "sinfo -h -n " + node_ + " -o %T 2> /dev/null | grep -qx idle")) return;
+    }
+    failure_ = "the node did not become idle within 60 s";
+  }
+  // The end of a daemon's output on one line, for a skip reason.
+  static std::string OneLineTail(std::string text, size_t chars) {
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    if (text.size() > chars) text = "..." + text.substr(text.size() - chars);
+    for (char& c : text) {
+      if (c == '\n') c = ' ';
+    }
+    return text.empty() ? "(no output)" : text;
+  }
+
   fs::path socket() const { return dir_ / "munge.sock"; }
   fs::path conf_path() const { return dir_ / "slurm.conf"; }
 
-  std::string why_;
+  std::string why_, failure_;
   fs::path dir_;
   std::string node_;
   std::unique_ptr<ChildProcess> ctld_, slurmd_;
@@ -153,6 +184,7 @@ int CheckMetricsRows(const fs::path& csv) {
 TEST(SlurmTest, TheBatchScriptTrainsAnArrayOfSeedsOnARealSlurm) {
   OneNodeSlurm slurm;
   if (!slurm.why().empty()) GTEST_SKIP() << slurm.why() << "; Slurm test skipped";
+  ASSERT_TRUE(slurm.failure().empty()) << slurm.failure() << "\n" << slurm.Logs();
   const fs::path run = slurm.dir() / "sweep";
   // two seeds as a job array; sbatch --wait returns when both tasks ended
   ChildProcess job(Submit(slurm, run, "--wait --array=1-2 --output=" + (slurm.dir() / "job-%A_%a.out").string(),
@@ -181,6 +213,7 @@ TEST(SlurmTest, TheBatchScriptTrainsAnArrayOfSeedsOnARealSlurm) {
 TEST(SlurmTest, APreemptedJobCheckpointsRequeuesAndResumesItsCounters) {
   OneNodeSlurm slurm;
   if (!slurm.why().empty()) GTEST_SKIP() << slurm.why() << "; Slurm test skipped";
+  ASSERT_TRUE(slurm.failure().empty()) << slurm.failure() << "\n" << slurm.Logs();
   const fs::path run = slurm.dir() / "preempt";
   const fs::path out = slurm.dir() / "job.out";
   ChildProcess submit(Submit(slurm, run, "--parsable --output=" + out.string(),
@@ -216,6 +249,7 @@ TEST(SlurmTest, APreemptedJobCheckpointsRequeuesAndResumesItsCounters) {
 TEST(SlurmTest, ALearnerGroupJobTrainsIsPreemptedAndTheGroupResumes) {
   OneNodeSlurm slurm;
   if (!slurm.why().empty()) GTEST_SKIP() << slurm.why() << "; Slurm test skipped";
+  ASSERT_TRUE(slurm.failure().empty()) << slurm.failure() << "\n" << slurm.Logs();
   const fs::path run = slurm.dir() / "group";
   const fs::path out = slurm.dir() / "group.out";
   ChildProcess submit(Submit(slurm, run, "--parsable --output=" + out.string(),
