@@ -6,16 +6,11 @@
 #   bash scripts/train.sh env_steps=N    (the main command, a short budget)
 # then reports each step's time, the test summary and the tests that skipped (with their reason).
 # A package that scripts/install_deps.sh forgets makes a step fail here even when the developer's
-# machine has it.
+# machine has it. The test command's first two steps, installing the packages and the first
+# build, are timed on their own first (scripts/install_deps.sh, scripts/build.sh: what test.sh
+# runs first, so test.sh then finds nothing to install and nothing to build).
 #
-#   sudo bash scripts/fresh_check.sh            the whole test command in the fresh root
-#   sudo bash scripts/fresh_check.sh --subset   the tests labelled `setup` (see below) only
-#
-# --subset (what .ci/run uses, to stay within CI's time) still installs everything and builds
-# every target, the fuzzers included, so a missing package, header or library fails the build;
-# of the tests it runs those labelled `setup`: one per outside tool the product drives (gnuplot,
-# Chromium, docker-compose's YAML, Slurm and munge, ip netns, the CLI and a learner with its
-# workers over ZeroMQ), which fail when a tool is missing at run time rather than at build time.
+#   sudo bash scripts/fresh_check.sh      (.ci/run runs it as root)
 #
 # Needs root (debootstrap, chroot, mounts) and the Debian archive this machine's apt uses.
 # Environment: FRESH_ROOT (default: a new folder under /var/tmp), FRESH_KEEP=1 keeps the root
@@ -25,12 +20,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 repo="$(pwd)"
 
-subset=0
-case "${1:-}" in
-  "") ;;
-  --subset) subset=1 ;;
-  *) echo "fresh_check: unknown argument '$1' (allowed: --subset, or nothing for the whole test command)" >&2; exit 2 ;;
-esac
+if [ $# -gt 0 ]; then
+  echo "fresh_check: takes no arguments (got '$*'); settings come from FRESH_ROOT, FRESH_KEEP, FRESH_TRAIN_STEPS" >&2
+  exit 2
+fi
 if [ "$(id -u)" -ne 0 ]; then
   echo "fresh_check: needs root (debootstrap, chroot and mounts); run it with sudo" >&2
   exit 2
@@ -56,8 +49,8 @@ train_steps="${FRESH_TRAIN_STEPS:-20000}"
 : > "$report"
 say() { echo "fresh_check: $*" | tee -a "$report"; }
 
-# every mount under the root, deepest first
-mounts_under_root() { awk -v r="$root/" 'index($2 "/", r) == 1 {print $2}' /proc/mounts | sort -r; }
+# every mount under the root (the root's own included), deepest first
+mounts_under_root() { awk -v r="$root" '$2 == r || index($2, r "/") == 1 {print $2}' /proc/mounts | sort -r; }
 cleanup() {
   local m
   for m in $(mounts_under_root); do umount -l "$m" 2> /dev/null || true; done
@@ -87,7 +80,9 @@ fi
 cp /etc/resolv.conf "$root/etc/resolv.conf" 2> /dev/null || true
 cp /etc/hosts "$root/etc/hosts" 2> /dev/null || true
 echo "$(hostname)" > "$root/etc/hostname"
-# what a real machine has mounted: /proc, /sys (cgroups for slurmd), /dev, /dev/pts, /dev/shm
+# what a real machine has mounted: / (a mount point of its own: `ip netns exec` remounts it),
+# /proc, /sys (cgroups for slurmd), /dev with /dev/pts and /dev/shm, a tmpfs /run
+mount --bind "$root" "$root"
 mount -t proc proc "$root/proc"
 mount --rbind /sys "$root/sys"
 mount --make-rslave "$root/sys"
@@ -103,23 +98,28 @@ begin "clone $(git rev-parse --short HEAD)"
 git clone -q "file://$repo" "$root/root/macmappo"
 end "clone"
 
+# runs a command in the root's checkout with a clean environment, output to LOG
 in_root() {
   chroot "$root" /usr/bin/env -i HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
-    LANG=C.UTF-8 TERM=dumb CI="${CI:-}" FUZZ_SECONDS="${FUZZ_SECONDS:-30}" MACMAPPO_CTEST_ARGS="${1}" \
-    bash -c "cd /root/macmappo && ${2}"
+    LANG=C.UTF-8 TERM=dumb CI="${CI:-}" FUZZ_SECONDS="${FUZZ_SECONDS:-30}" \
+    bash -c "cd /root/macmappo && $1"
+}
+# a timed step: its name, the command in the root, the log; on failure the log's end is reported
+status=0
+step() {
+  begin "$1"
+  if in_root "$2" > "$3" 2>&1; then end "$1 passed"; else
+    status=1
+    end "$1 FAILED"
+    tail -60 "$3" | tee -a "$report"
+  fi
 }
 
-# 3. the README's test command
-status=0
-begin "bash scripts/test.sh$([ $subset = 1 ] && echo ' (tests labelled setup)')"
-ctest_args=""
-[ $subset = 1 ] && ctest_args="-L setup"
-if in_root "$ctest_args" "bash scripts/test.sh" > "$root.test.log" 2>&1; then end "test command passed"; else
-  status=1
-  end "test command FAILED"
-  tail -60 "$root.test.log" | tee -a "$report"
-fi
-grep -E "tests passed|tests failed out of|passed, [0-9]+ failed" "$root.test.log" | tee -a "$report" || true
+# 3. the README's test command, its install and first build timed on their own
+step "bash scripts/install_deps.sh" "bash scripts/install_deps.sh" "$root.install.log"
+[ $status = 0 ] && step "bash scripts/build.sh (the first build, $(nproc) cores)" "bash scripts/build.sh" "$root.build.log"
+[ $status = 0 ] && step "bash scripts/test.sh" "bash scripts/test.sh" "$root.test.log"
+grep -E "tests passed|tests failed out of|passed, [0-9]+ failed" "$root.test.log" 2> /dev/null | tee -a "$report" || true
 # each skipped test with the reason it gave (ctest's log holds every test's output)
 last_test_log="$root/root/macmappo/build/Testing/Temporary/LastTest.log"
 if [ -f "$last_test_log" ]; then
@@ -129,18 +129,15 @@ fi
 
 # 4. the README's main command, a short run
 if [ $status = 0 ]; then
-  begin "bash scripts/train.sh env_steps=$train_steps"
-  if in_root "" "bash scripts/train.sh env_steps=$train_steps eval_every_episodes=0 --run-dir runs/fresh-check" \
-      > "$root.train.log" 2>&1 && [ -s "$root/root/macmappo/runs/fresh-check/metrics.csv" ]; then
-    end "train command passed"
-    grep -E "learner: stopping|learner: accounting" "$root.train.log" | tee -a "$report" || true
-  else
+  step "bash scripts/train.sh env_steps=$train_steps" \
+    "bash scripts/train.sh env_steps=$train_steps eval_every_episodes=0 --run-dir runs/fresh-check" "$root.train.log"
+  if [ ! -s "$root/root/macmappo/runs/fresh-check/metrics.csv" ]; then
     status=1
-    end "train command FAILED"
-    tail -40 "$root.train.log" | tee -a "$report"
+    say "the training run wrote no metrics.csv"
   fi
+  grep -E "learner: stopping|learner: accounting" "$root.train.log" | tee -a "$report" || true
 fi
 
-say "report in $report (logs: $root.test.log, $root.train.log)"
+say "report in $report (logs: $root.install.log, $root.build.log, $root.test.log, $root.train.log)"
 if [ $status = 0 ]; then say "passed"; else say "FAILED"; fi
 exit $status
