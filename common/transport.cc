@@ -98,6 +98,40 @@ void PollNoEintr(zmq::pollitem_t* items, size_t n, std::chrono::milliseconds tim
   }
 }
 
+// A receive without waiting; false when nothing is waiting or a signal interrupted the call
+// (EINTR: zmq may process commands inside it, so even a non-blocking call can be interrupted).
+bool RecvNoEintr(zmq::socket_t& s, zmq::message_t& m) {
+  try {
+    return s.recv(m, zmq::recv_flags::dontwait).has_value();
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) throw;
+    return false;
+  }
+}
+
+// The next frame of a multi-part message, which arrives whole: a call a signal interrupted is
+// made again (bounded: each retry follows a delivered signal).
+bool RecvNextFrame(zmq::socket_t& s, zmq::message_t& m) {
+  for (int tries = 0; tries < 100; ++tries) {
+    if (RecvNoEintr(s, m)) return true;
+    if (!s.get(zmq::sockopt::rcvmore)) return false;
+  }
+  return false;
+}
+
+// Sends one frame that must go out (a PUB frame never blocks): a call a signal interrupted sent
+// nothing and is made again; other errors throw.
+void SendRetryingEintr(zmq::socket_t& s, const std::string& bytes, zmq::send_flags flags) {
+  for (int tries = 0;; ++tries) {
+    try {
+      s.send(zmq::buffer(bytes), flags);
+      return;
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR || tries >= 100) throw;
+    }
+  }
+}
+
 std::string ToString(const zmq::message_t& m) { return std::string(static_cast<const char*>(m.data()), m.size()); }
 
 // The process's ZAP handler (RFC 27): a thread answering libzmq's authentication requests on
@@ -151,7 +185,7 @@ class ZapHandler {
       std::vector<std::string> frames;
       zmq::message_t m;
       do {
-        if (!rep_.recv(m, zmq::recv_flags::dontwait)) break;
+        if (!(frames.empty() ? RecvNoEintr(rep_, m) : RecvNextFrame(rep_, m))) break;
         frames.push_back(ToString(m));
       } while (m.more());
       // version, request id, domain, address, routing id, mechanism, credentials...
@@ -160,7 +194,7 @@ class ZapHandler {
       const std::string request_id = frames.size() > 1 ? frames[1] : "";
       const std::string reply[] = {"1.0", request_id, ok ? "200" : "400", ok ? "OK" : "key not allowed", "", ""};
       for (size_t i = 0; i < 6; ++i) {
-        rep_.send(zmq::buffer(reply[i]), i + 1 < 6 ? zmq::send_flags::sndmore : zmq::send_flags::none);
+        SendRetryingEintr(rep_, reply[i], i + 1 < 6 ? zmq::send_flags::sndmore : zmq::send_flags::none);
       }
     }
   }
@@ -201,8 +235,8 @@ class Monitor {
   template <typename F>
   void Drain(F f) {
     zmq::message_t head, addr;
-    while (pair_.recv(head, zmq::recv_flags::dontwait)) {
-      if (head.more()) (void)pair_.recv(addr, zmq::recv_flags::dontwait);
+    while (RecvNoEintr(pair_, head)) {
+      if (head.more()) (void)RecvNextFrame(pair_, addr);
       if (head.size() < 6) continue;
       uint16_t event = 0;
       uint32_t value = 0;
@@ -324,21 +358,21 @@ LearnerTransport::Incoming LearnerTransport::Poll(std::chrono::milliseconds time
   Incoming in;
   zmq::message_t m;
   // under load a message is usually waiting: take it without a poll system call, requests first
-  if (impl_->rep.recv(m, zmq::recv_flags::dontwait)) {
+  if (RecvNoEintr(impl_->rep, m)) {
     in.kind = Kind::kRequest;
     in.bytes = ToString(m);
     return in;
   }
-  if (impl_->pull.recv(m, zmq::recv_flags::dontwait)) {
+  if (RecvNoEintr(impl_->pull, m)) {
     in.kind = Kind::kWorker;
     in.bytes = ToString(m);
     return in;
   }
   PollNoEintr(items, 2, timeout);
-  if ((items[0].revents & ZMQ_POLLIN) && impl_->rep.recv(m, zmq::recv_flags::dontwait)) {
+  if ((items[0].revents & ZMQ_POLLIN) && RecvNoEintr(impl_->rep, m)) {
     in.kind = Kind::kRequest;
     in.bytes = ToString(m);
-  } else if ((items[1].revents & ZMQ_POLLIN) && impl_->pull.recv(m, zmq::recv_flags::dontwait)) {
+  } else if ((items[1].revents & ZMQ_POLLIN) && RecvNoEintr(impl_->pull, m)) {
     in.kind = Kind::kWorker;
     in.bytes = ToString(m);
   }
@@ -360,8 +394,8 @@ bool LearnerTransport::Reply(const std::string& bytes) {
 }
 
 void LearnerTransport::Publish(const std::string& topic, const std::string& bytes) {
-  impl_->pub.send(zmq::buffer(topic), zmq::send_flags::sndmore);
-  impl_->pub.send(zmq::buffer(bytes), zmq::send_flags::none);
+  SendRetryingEintr(impl_->pub, topic, zmq::send_flags::sndmore);
+  SendRetryingEintr(impl_->pub, bytes, zmq::send_flags::none);
 }
 
 struct WorkerTransport::Impl {
@@ -461,9 +495,9 @@ std::optional<std::string> WorkerTransport::PollBroadcast(std::chrono::milliseco
   PollNoEintr(&item, 1, timeout);
   if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
   zmq::message_t topic, body;
-  if (!impl_->sub.recv(topic, zmq::recv_flags::dontwait)) return std::nullopt;
+  if (!RecvNoEintr(impl_->sub, topic)) return std::nullopt;
   if (!topic.more()) return std::nullopt;
-  if (!impl_->sub.recv(body, zmq::recv_flags::dontwait)) return std::nullopt;
+  if (!RecvNextFrame(impl_->sub, body)) return std::nullopt;
   return ToString(body);
 }
 
