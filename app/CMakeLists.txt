@@ -3,6 +3,7 @@
 # and the single CLI `macmappo` with git-style subcommands registered by each library.
 macmappo_add_library(app
   eval_commands.cc
+  fleet_bench.cc
   plot_command.cc
   render_command.cc
   run_commands.cc

@@ -19,6 +19,7 @@
 #include "actor/worker/rollout_worker.h"
 #include "app/run_common.h"
 #include "app/run_config.h"
+#include "app/fleet_bench.h"
 #include "app/update_bench.h"
 #include "learner/checkpoint.h"
 #include "learner/server.h"
@@ -96,11 +97,10 @@ int RunPipelineBench(const PipelineFlags& f) {
       c.server.eval_every_episodes = 0;
       c.server.drain_s = 2.0;
       c.server.expected_workers = f.workers;
-      c.SetPacing(learning ? f.workers : 0);
       LocalRanks ranks;
       if (group) {
         // ranks 1..W-1: `train` processes with --workers each, like this rank
-        c.server.group = learner::GroupConfig{"tcp://127.0.0.1:0", f.learners, 0, 60.0};
+        c.server.group = learner::GroupConfig{"tcp://127.0.0.1:0", f.learners, 0, 60.0, ""};
         c.server.on_group_bound = [&](const std::string& address) {
           for (int k = 1; k < f.learners; ++k) {
             ranks.Start({"macmappo", "train", "--group", address, "--group-size", std::to_string(f.learners), "--rank",
@@ -345,6 +345,7 @@ void RegisterEvalCommands(CLI::App& app, int& exit_code) {
     p->add_option("overrides", pf->overrides, "key=value settings (as for train)");
     p->callback([pf, &exit_code] { exit_code = RunPipelineBench(*pf); });
     RegisterUpdateBench(bench, exit_code);
+    RegisterFleetBench(bench, exit_code);
   }
 }
 

@@ -22,6 +22,7 @@
 #include "common/curve.h"
 #include "common/transport.h"
 #include "learner/checkpoint.h"
+#include "learner/group_auth.h"
 #include "learner/server.h"
 
 namespace macmappo::app {
@@ -65,6 +66,7 @@ struct GroupFlags {
   int size = 1;
   int rank = 0;
   double timeout_s = 60.0;
+  std::string secret_file;
 };
 
 void AddGroupOptions(CLI::App* cmd, GroupFlags& g) {
@@ -83,15 +85,31 @@ void AddGroupOptions(CLI::App* cmd, GroupFlags& g) {
                   "and names the lost rank")
       ->capture_default_str()
       ->envname("MACMAPPO_GROUP_TIMEOUT");
+  cmd->add_option("--group-secret", g.secret_file,
+                  "A file with the group's shared secret (the same on every rank, at least 16 bytes): each rank "
+                  "proves it when it joins; needed for a --group address other machines can reach (or --insecure)")
+      ->envname("MACMAPPO_GROUP_SECRET");
 }
 
-learner::GroupConfig ToGroupConfig(const GroupFlags& f) {
-  learner::GroupConfig g{f.address, f.size, f.rank, f.timeout_s};
+// The group's settings from its flags. A --group address other machines can reach needs the
+// group's secret or an explicit --insecure (a trusted network), as the rollout side needs CURVE.
+learner::GroupConfig ToGroupConfig(const GroupFlags& f, bool insecure) {
+  learner::GroupConfig g{f.address, f.size, f.rank, f.timeout_s, ""};
   if (g.size > 1 && g.address.empty()) throw std::invalid_argument("--group-size > 1 needs --group tcp://HOST:PORT");
-  if (g.size == 1 && (!g.address.empty() || g.rank != 0)) {
-    throw std::invalid_argument("--group and --rank need --group-size > 1");
+  if (g.size == 1 && (!g.address.empty() || g.rank != 0 || !f.secret_file.empty())) {
+    throw std::invalid_argument("--group, --rank and --group-secret need --group-size > 1");
   }
   learner::ValidateGroupConfig(g);
+  if (!f.secret_file.empty()) g.secret = learner::ReadGroupSecret(f.secret_file);
+  if (g.enabled() && g.secret.empty() && !common::IsLocalAddress(g.address)) {
+    if (!insecure) {
+      throw std::invalid_argument("--group " + g.address + " can be reached from other machines: give every rank "
+                                  "--group-secret FILE (the same file; e.g. `head -c 32 /dev/urandom | base64 > "
+                                  "FILE`), or --insecure to let any process that reaches it join as a rank (allowed "
+                                  "without either: 127.x.x.x, localhost)");
+    }
+    spdlog::warn("learner group: --insecure: any process that reaches {} can join the group as a rank", g.address);
+  }
   return g;
 }
 
@@ -122,13 +140,13 @@ int RunTrain(TrainFlags f) {
   if (f.learners > 1 && f.group.size > 1) {
     throw std::invalid_argument("--learners starts a local group; --group/--group-size join one: give one of them");
   }
-  rc.server.group = ToGroupConfig(f.group);
+  rc.server.group = ToGroupConfig(f.group, f.security.insecure);
   if (f.learners > 1) {
     if (f.workers < f.learners) {
       throw std::invalid_argument("--learners " + std::to_string(f.learners) + " needs at least as many --workers (" +
                                   std::to_string(f.workers) + "): every rank serves its own");
     }
-    rc.server.group = learner::GroupConfig{"tcp://127.0.0.1:0", f.learners, 0, f.group.timeout_s};
+    rc.server.group = learner::GroupConfig{"tcp://127.0.0.1:0", f.learners, 0, f.group.timeout_s, ""};
   }
   if (f.dry_run) {
     for (const auto& [k, v] : rc.resolved) std::printf("%s=%s\n", k.c_str(), v.c_str());
@@ -142,7 +160,6 @@ int RunTrain(TrainFlags f) {
   rc.server.resume = f.resume;
   rc.server.bind = f.bind.empty() ? "tcp://127.0.0.1:0" : f.bind;
   rc.server.expected_workers = f.workers;
-  rc.SetPacing(f.workers);
   if (rank == 0) SaveResolvedConfig(rc, rc.server.run_dir);
   if (ranks > 1) spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [rank " + std::to_string(rank) + "] [%^%l%$] %v");
   LocalRanks local_ranks;
@@ -234,12 +251,11 @@ int RunLearner(LearnerFlags f) {
     kv = saved;
   }
   RunConfig rc = ParseRunConfig(kv);
-  rc.server.group = ToGroupConfig(f.group);
+  rc.server.group = ToGroupConfig(f.group, f.security.insecure);
   rc.server.run_dir = f.run_dir;
   rc.server.resume = f.resume;
   rc.server.bind = f.bind;
   rc.server.expected_workers = f.expected_workers;
-  rc.SetPacing(f.expected_workers);
   ApplyLearnerSecurity(f.bind, f.security, rc.server.transport);
   if (rc.server.group.rank == 0) SaveResolvedConfig(rc, f.run_dir);
   if (rc.server.group.enabled()) {
@@ -308,7 +324,8 @@ void RegisterRunCommands(CLI::App& app, int& exit_code) {
   AddSecurityOptions(learner_cmd, lf->security);
   AddGroupOptions(learner_cmd, lf->group);
   learner_cmd->add_option("--expected-workers", lf->expected_workers,
-                          "Workers that will join (splits evaluation episodes; 0: those registered)")
+                          "A hint for splitting evaluation episodes over at least this many workers (pacing follows the "
+                          "workers that are there; 0: the live workers)")
       ->capture_default_str();
   learner_cmd->add_option("overrides", lf->overrides, "key=value settings (as for train)");
   learner_cmd->callback([lf, &exit_code] { exit_code = RunLearner(*lf); });

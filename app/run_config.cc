@@ -65,7 +65,7 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
     else if (k == "eval_every_episodes") s.eval_every_episodes = ParseInt(k, v, 0, INT64_MAX);
     else if (k == "eval_episodes") s.eval_episodes = static_cast<int>(ParseInt(k, v, 1, 1000000));
     else if (k == "worker_timeout_s") s.worker_timeout_s = ParseDouble(k, v, 0.1, 1e6);
-    else if (k == "pace") rc.pace = common::ParseBool(k, v);
+    else if (k == "pace") s.pace = common::ParseBool(k, v);
     else used = false;
     it = used ? kv.erase(it) : std::next(it);
   }
@@ -112,26 +112,9 @@ RunConfig ParseRunConfig(const common::KeyValues& input) {
   rc.resolved["eval_episodes"] = std::to_string(s.eval_episodes);
   rc.resolved["worker_timeout_s"] = std::to_string(s.worker_timeout_s);
   s.worker_config = rc.worker;
-  rc.resolved["pace"] = rc.pace ? "true" : "false";
+  rc.resolved["pace"] = s.pace ? "true" : "false";
   s.run_config = rc.resolved;
   return rc;
-}
-
-}  // namespace macmappo::app
-
-namespace macmappo::app {
-
-void RunConfig::SetPacing(int workers) {
-  if (!pace || workers < 1) {
-    server.env_steps_per_version = 0;
-    return;
-  }
-  // batch_size in env steps (transitions are roughly one per agent per macro-action). A worker's
-  // envs start together and (fixed-length episodes) end together, so it hands in whole waves of
-  // num_envs x max_cycles env steps, which need not fit the share: the workers pace themselves by
-  // what the learner consumed (worker_process.cc), not by a share per version.
-  const int64_t batch_steps = learner.batch_size;
-  server.env_steps_per_version = (batch_steps + workers - 1) / workers;
 }
 
 }  // namespace macmappo::app

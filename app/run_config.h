@@ -25,11 +25,6 @@ struct RunConfig {
   common::KeyValues resolved;      // every setting, resolved (saved as RUN_DIR/config.txt)
   common::KeyValues worker;        // the subset workers need
   common::TaskSpec task;           // what workers will report
-  bool pace = true;                // workers hand in their share of what the learner consumed (worker_process.cc)
-
-  // Sets server.env_steps_per_version for `workers` workers: each one's share of a batch in env
-  // steps when pacing is on, else 0.
-  void SetPacing(int workers);
 };
 
 // Reads `key=value` lines from `path` ('#' starts a comment; blank lines ignored) into `kv`.

@@ -433,7 +433,7 @@ int RunAllReduceBench(const AllReduceBenchFlags& f) {
   std::vector<std::future<void>> ranks;
   for (int r = 0; r < f.learners; ++r) {
     ranks.push_back(std::async(std::launch::async, [&, r] {
-      learner::GroupConfig g{"tcp://127.0.0.1:0", f.learners, r, 60.0};
+      learner::GroupConfig g{"tcp://127.0.0.1:0", f.learners, r, 60.0, ""};
       if (r > 0) {
         if (got.wait_for(std::chrono::seconds(60)) != std::future_status::ready) throw std::runtime_error("rank 0 never bound");
         g.address = got.get();

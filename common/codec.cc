@@ -471,9 +471,8 @@ std::string EncodeConfigReply(const ConfigReplyMessage& m) {
   for (const auto& [k, v] : m.run_config) (*c->mutable_run_config())[k] = v;
   c->set_num_envs(m.num_envs);
   c->set_base_seed(m.base_seed);
-  c->set_env_steps_per_version(m.env_steps_per_version);
   c->set_learner_id(m.learner_id);
-  c->set_pace_workers(m.pace_workers);
+  c->set_paced(m.paced);
   return Serialize(r);
 }
 
@@ -483,12 +482,9 @@ void ToProto(const WeightsMessage& m, pb::WeightsUpdate* w) {
   w->set_actor_blob(m.actor_blob);
   w->set_eval_round(m.eval_round);
   w->set_eval_episodes(m.eval_episodes);
-  w->set_env_steps_per_version(m.env_steps_per_version);
-  w->set_env_steps_consumed(m.env_steps_consumed);
 }
 WeightsMessage FromProto(const pb::WeightsUpdate& w) {
-  return WeightsMessage{w.version(),      w.actor_blob(), w.eval_round(), w.eval_episodes(), w.env_steps_per_version(),
-                        w.env_steps_consumed()};
+  return WeightsMessage{w.version(), w.actor_blob(), w.eval_round(), w.eval_episodes()};
 }
 }  // namespace
 
@@ -499,6 +495,8 @@ std::string EncodeHelloReply(const HelloReplyMessage& m) {
   h->set_accepted(m.accepted);
   h->set_reason(m.reason);
   ToProto(m.weights, h->mutable_weights());
+  h->set_registration(m.registration);
+  h->set_granted_env_steps(m.granted_env_steps);
   return Serialize(r);
 }
 
@@ -535,15 +533,17 @@ std::string DecodeReply(std::string_view bytes, ReplyDecoded& out) {
     for (const auto& [k, v] : r.config().run_config()) c.run_config[k] = v;
     c.num_envs = r.config().num_envs();
     c.base_seed = r.config().base_seed();
-    c.env_steps_per_version = r.config().env_steps_per_version();
     c.learner_id = r.config().learner_id();
-    c.pace_workers = r.config().pace_workers();
-    if (c.pace_workers < 0) return "pace_workers " + std::to_string(c.pace_workers) + " < 0";
+    c.paced = r.config().paced();
     out.config = std::move(c);
     return "";
   }
   if (!r.has_hello()) return "empty reply";
-  out.hello = HelloReplyMessage{r.hello().accepted(), r.hello().reason(), FromProto(r.hello().weights())};
+  if (r.hello().granted_env_steps() < 0) {
+    return "granted_env_steps " + std::to_string(r.hello().granted_env_steps()) + " < 0";
+  }
+  out.hello = HelloReplyMessage{r.hello().accepted(), r.hello().reason(), FromProto(r.hello().weights()),
+                                r.hello().registration(), r.hello().granted_env_steps()};
   return "";
 }
 
@@ -566,6 +566,12 @@ std::string EncodeLearnerHeartbeat(const LearnerHeartbeatMessage& m) {
   b.set_schema_version(kSchemaVersion);
   b.mutable_heartbeat()->set_learner_id(m.learner_id);
   b.mutable_heartbeat()->set_version(m.version);
+  for (const WorkerGrant& g : m.grants) {
+    pb::WorkerGrant* p = b.mutable_heartbeat()->add_grants();
+    p->set_worker_id(g.worker_id);
+    p->set_registration(g.registration);
+    p->set_env_steps(g.env_steps);
+  }
   return Serialize(b);
 }
 
@@ -583,7 +589,20 @@ std::string DecodeBroadcast(std::string_view bytes, BroadcastDecoded& out) {
     return "";
   }
   if (b.has_heartbeat()) {
-    out.heartbeat = LearnerHeartbeatMessage{b.heartbeat().learner_id(), b.heartbeat().version()};
+    const pb::LearnerHeartbeat& h = b.heartbeat();
+    if (static_cast<size_t>(h.grants_size()) > kMaxGrants) {
+      return "heartbeat with " + std::to_string(h.grants_size()) + " grants (at most " + std::to_string(kMaxGrants) + ")";
+    }
+    LearnerHeartbeatMessage m{h.learner_id(), h.version(), {}};
+    m.grants.reserve(static_cast<size_t>(h.grants_size()));
+    for (const pb::WorkerGrant& g : h.grants()) {
+      if (g.worker_id() < 0 || g.env_steps() < 0) {
+        return "grant of worker " + std::to_string(g.worker_id()) + ": " + std::to_string(g.env_steps()) +
+               " env steps (both must be >= 0)";
+      }
+      m.grants.push_back({g.worker_id(), g.registration(), g.env_steps()});
+    }
+    out.heartbeat = std::move(m);
     return "";
   }
   return "empty broadcast";

@@ -85,9 +85,8 @@ struct ConfigReplyMessage {
   KeyValues run_config;
   int32_t num_envs = 0;
   uint64_t base_seed = 0;
-  int64_t env_steps_per_version = 0;
   uint64_t learner_id = 0;
-  int32_t pace_workers = 0;  // see proto ConfigReply
+  bool paced = false;  // the worker steps only within its grant (WorkerGrant)
 };
 
 struct HelloMessage {
@@ -103,14 +102,14 @@ struct WeightsMessage {
   std::string actor_blob;           // WeightsBlob serialization
   uint32_t eval_round = 0;
   uint32_t eval_episodes = 0;
-  int64_t env_steps_per_version = 0;  // pacing from this version on (0: keep the ConfigReply's)
-  int64_t env_steps_consumed = 0;     // see proto WeightsUpdate
 };
 
 struct HelloReplyMessage {
   bool accepted = false;
   std::string reason;
   WeightsMessage weights;
+  uint32_t registration = 0;       // this registration's number (WorkerGrant.registration)
+  int64_t granted_env_steps = 0;   // the first grant
 };
 
 // A request is a config request or a hello.
@@ -134,10 +133,22 @@ std::string DecodeReply(std::string_view bytes, ReplyDecoded& out);
 
 // --- learner -> workers (PUB) ---
 
+// What a paced worker may roll out: env steps of training episodes it may have finished since
+// its registration `registration`, cumulative.
+struct WorkerGrant {
+  int32_t worker_id = 0;
+  uint32_t registration = 0;
+  int64_t env_steps = 0;
+};
+
 struct LearnerHeartbeatMessage {
   uint64_t learner_id = 0;
   int64_t version = 0;
+  std::vector<WorkerGrant> grants;  // one per registered worker (at most kMaxGrants)
 };
+
+// The most grants one heartbeat may carry (a decoder refuses more).
+constexpr size_t kMaxGrants = 65536;
 
 struct BroadcastDecoded {
   std::optional<WeightsMessage> weights;

@@ -1,6 +1,7 @@
 # macmappo::learner_core — returns, advantages and ValueNorm, no LibTorch (fast to build and test).
 macmappo_add_library(learner_core
   config.cc
+  fleet_pacer.cc
   gae.cc
   value_norm.cc
 )
@@ -12,13 +13,17 @@ macmappo_add_library(learner
   event_writer.cc
   flat_adam.cc
   group.cc
+  group_auth.cc
   learner.cc
   ppo_loss.cc
   server.cc
 )
+# libsodium: the learner group's HMAC-SHA256 proofs of its shared secret (group_auth.cc)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 target_link_libraries(macmappo_learner
   PUBLIC macmappo::learner_core macmappo::common_nets
-  PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
+  PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog PkgConfig::SODIUM)
 # group.cc includes c10d's ProcessGroupGloo, declared only with USE_C10D_GLOO (libgloo-dev)
 set_source_files_properties(group.cc PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
 # the fused Adam loop: `omp simd` vectorizes it (no OpenMP runtime); its sqrt needs no errno

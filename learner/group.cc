@@ -15,6 +15,8 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
+#include "learner/group_auth.h"
+
 namespace macmappo::learner {
 namespace {
 
@@ -137,67 +139,17 @@ LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& i
   }
   address_ = "tcp://" + (host_.find(':') != std::string::npos ? "[" + host_ + "]" : host_) + ":" + std::to_string(port_);
   if (config_.rank == 0) {
-    spdlog::info("learner group: rank 0 serves the group's store at {}; waiting for {} more rank(s)", address_,
-                 config_.size - 1);
+    // the nonce every join proves the secret over (set before anyone is told the address)
+    store_->set("auth/nonce", Bytes(RandomHex(32)));
+    spdlog::info("learner group: rank 0 serves the group's store at {}; waiting for {} more rank(s){}", address_,
+                 config_.size - 1, config_.secret.empty() ? "" : " that prove the group secret");
     if (on_bound) on_bound(address_);
   }
-  const std::string me = std::to_string(config_.rank);
   try {
-    if (store_->add("joined/" + me, 1) > 1) {
-      throw std::invalid_argument("learner group: rank " + me + " joined twice (give every process its own --rank)");
-    }
-    store_->set("id/" + me, Bytes(nlohmann::json(identity).dump()));
     if (config_.rank == 0) {
-      std::string refused;
-      std::vector<int> refused_ranks;
-      for (int r = 1; r < config_.size; ++r) {
-        const std::string key = "id/" + std::to_string(r);
-        try {
-          store_->wait({key}, timeout);
-        } catch (const std::exception& e) {
-          throw GroupError("learner group: rank " + std::to_string(r) + " did not join within " +
-                               std::to_string(static_cast<int>(config_.timeout_s)) + " s (--group-timeout)",
-                           r);
-        }
-        const common::KeyValues theirs = nlohmann::json::parse(String(store_->get(key))).get<common::KeyValues>();
-        std::vector<std::string> diff;
-        common::KeyValues all = identity;
-        all.insert(theirs.begin(), theirs.end());
-        for (const auto& [k, unused] : all) {
-          const auto a = identity.find(k), b = theirs.find(k);
-          const std::string va = a == identity.end() ? "(unset)" : a->second;
-          const std::string vb = b == theirs.end() ? "(unset)" : b->second;
-          if (va != vb) diff.push_back(k + ": rank " + std::to_string(r) + " has '" + vb + "', rank 0 has '" + va + "'");
-        }
-        const std::string verdict =
-            diff.empty() ? "ok" : "learner group: rank " + std::to_string(r) + " refused, it differs from rank 0 in " + common::Join(diff);
-        if (!diff.empty() && refused.empty()) refused = verdict;
-        if (!diff.empty()) refused_ranks.push_back(r);
-        store_->set("verdict/" + std::to_string(r), Bytes(verdict));
-      }
-      if (!refused.empty()) {
-        // the store lives in this process: let every refused rank read its verdict (bounded)
-        // before this one exits and takes the store with it
-        for (int r : refused_ranks) {
-          try {
-            store_->wait({"read/" + std::to_string(r)}, std::min(timeout, Ms(10000)));
-          } catch (const std::exception&) {
-          }
-        }
-        throw std::invalid_argument(refused);
-      }
+      AdmitRanks(identity);
     } else {
-      store_->wait({"verdict/" + me}, timeout);
-      const std::string verdict = String(store_->get("verdict/" + me));
-      if (verdict != "ok") {
-        // rank 0 waits for this before it exits; once it has it, it may close the store at any moment,
-        // so nothing more is asked of the store, and a store already gone does not hide the verdict
-        try {
-          store_->set("read/" + me, Bytes("1"));
-        } catch (const std::exception&) {
-        }
-        throw std::invalid_argument(verdict);
-      }
+      JoinAsRank(identity);
     }
   } catch (const std::invalid_argument&) {
     throw;
@@ -209,6 +161,134 @@ LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& i
   heartbeat_ = std::thread([this] { Heartbeat(); });
   spdlog::info("learner group: rank {} of {} joined at {} (collectives on {}, timeout {:.0f} s)", config_.rank,
                config_.size, address_, local_ip_, config_.timeout_s);
+}
+
+// Joining, rank r's side. Each try is an attempt n of its own (a refused attempt, say one without
+// the secret, leaves the slot to the next): the rank hands in a challenge, its proof of the
+// secret over rank 0's nonce, r, n and the challenge, and its identity; rank 0's verdict says ok
+// (with its proof over the same) or why not.
+void LearnerGroup::JoinAsRank(const common::KeyValues& identity) {
+  const std::string me = std::to_string(config_.rank);
+  const Ms timeout = ToMs(config_.timeout_s);
+  const std::string n = std::to_string(store_->add("attempt/" + me, 1));
+  store_->wait({"auth/nonce"}, timeout);
+  const std::string nonce = String(store_->get("auth/nonce"));
+  const std::string challenge = RandomHex(16);
+  const std::string message = nonce + "|" + me + "|" + n + "|" + challenge;
+  nlohmann::json hello = {{"challenge", challenge}, {"identity", identity}};
+  if (!config_.secret.empty()) hello["proof"] = GroupProof(config_.secret, "join|" + message);
+  store_->set("hello/" + me + "/" + n, Bytes(hello.dump()));
+  // the verdict, unless another process was admitted as this rank first
+  const std::string verdict_key = "verdict/" + me + "/" + n;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!store_->check({verdict_key})) {
+    if (store_->check({"admitted/" + me}) && String(store_->get("admitted/" + me)) != n) {
+      throw std::invalid_argument("learner group: rank " + me + " joined twice (give every process its own --rank)");
+    }
+    if (std::chrono::steady_clock::now() >= deadline) {
+      throw GroupError("learner group: rank 0 did not answer rank " + me + "'s join within " +
+                           std::to_string(static_cast<int>(config_.timeout_s)) + " s (--group-timeout)",
+                       0);
+    }
+    try {
+      store_->wait({verdict_key}, Ms(500));
+    } catch (const std::exception&) {
+      // not yet: look again (bounded by the deadline)
+    }
+  }
+  const nlohmann::json verdict = nlohmann::json::parse(String(store_->get(verdict_key)));
+  if (!verdict.at("ok").get<bool>()) {
+    // rank 0 waits for this before it exits; once it has it, it may close the store at any moment,
+    // so nothing more is asked of the store, and a store already gone does not hide the verdict
+    try {
+      store_->set("read/" + me + "/" + n, Bytes("1"));
+    } catch (const std::exception&) {
+    }
+    throw std::invalid_argument(verdict.at("reason").get<std::string>());
+  }
+  if (!config_.secret.empty() &&
+      !SameProof(verdict.value("proof", std::string()), GroupProof(config_.secret, "admit|" + message))) {
+    throw std::invalid_argument("learner group: rank 0 at " + address_ +
+                                " did not prove the group secret (it has none, or another): rank " + me + " does not join");
+  }
+}
+
+// Joining, rank 0's side: for every rank, its attempts in order until one proves the secret (when
+// the group has one; the others are refused, logged, and the group waits on) and then has rank 0's
+// identity, or is refused naming every key that differs (then rank 0 stops too, once each refused
+// rank read its verdict).
+void LearnerGroup::AdmitRanks(const common::KeyValues& identity) {
+  const Ms timeout = ToMs(config_.timeout_s);
+  const std::string nonce = String(store_->get("auth/nonce"));
+  std::string refused;
+  std::vector<std::string> refused_reads;
+  for (int r = 1; r < config_.size; ++r) {
+    const std::string rs = std::to_string(r);
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (int attempt = 1;; ++attempt) {
+      const std::string n = std::to_string(attempt);
+      const auto left = std::chrono::duration_cast<Ms>(deadline - std::chrono::steady_clock::now());
+      try {
+        store_->wait({"hello/" + rs + "/" + n}, std::max(Ms(1), left));
+      } catch (const std::exception&) {
+        throw GroupError("learner group: rank " + rs + " did not join within " +
+                             std::to_string(static_cast<int>(config_.timeout_s)) + " s (--group-timeout)",
+                         r);
+      }
+      nlohmann::json hello;
+      std::string why;
+      try {
+        hello = nlohmann::json::parse(String(store_->get("hello/" + rs + "/" + n)));
+        hello.at("challenge").get<std::string>();
+        hello.at("identity").get<common::KeyValues>();
+      } catch (const std::exception&) {
+        why = "its join request is malformed";
+      }
+      const std::string message = nonce + "|" + rs + "|" + n + "|" + hello.value("challenge", std::string());
+      if (why.empty() && !config_.secret.empty() &&
+          !SameProof(hello.value("proof", std::string()), GroupProof(config_.secret, "join|" + message))) {
+        why = hello.contains("proof") ? "its group secret is not this group's" : "it has no group secret (--group-secret)";
+      }
+      if (!why.empty()) {
+        spdlog::warn("learner group: refused a process joining as rank {}: {}; still waiting for rank {}", r, why, r);
+        store_->set("verdict/" + rs + "/" + n,
+                    Bytes(nlohmann::json({{"ok", false}, {"reason", "learner group: rank " + rs + " refused: " + why}}).dump()));
+        continue;
+      }
+      const common::KeyValues theirs = hello.at("identity").get<common::KeyValues>();
+      std::vector<std::string> diff;
+      common::KeyValues all = identity;
+      all.insert(theirs.begin(), theirs.end());
+      for (const auto& [k, unused] : all) {
+        const auto a = identity.find(k), b = theirs.find(k);
+        const std::string va = a == identity.end() ? "(unset)" : a->second;
+        const std::string vb = b == theirs.end() ? "(unset)" : b->second;
+        if (va != vb) diff.push_back(k + ": rank " + rs + " has '" + vb + "', rank 0 has '" + va + "'");
+      }
+      nlohmann::json verdict = {{"ok", diff.empty()}};
+      if (!diff.empty()) {
+        verdict["reason"] = "learner group: rank " + rs + " refused, it differs from rank 0 in " + common::Join(diff);
+        if (refused.empty()) refused = verdict["reason"].get<std::string>();
+        refused_reads.push_back("read/" + rs + "/" + n);
+      } else if (!config_.secret.empty()) {
+        verdict["proof"] = GroupProof(config_.secret, "admit|" + message);
+      }
+      store_->set("verdict/" + rs + "/" + n, Bytes(verdict.dump()));
+      store_->set("admitted/" + rs, Bytes(n));
+      break;
+    }
+  }
+  if (!refused.empty()) {
+    // the store lives in this process: let every refused rank read its verdict (bounded) before
+    // this one exits and takes the store with it
+    for (const std::string& key : refused_reads) {
+      try {
+        store_->wait({key}, std::min(timeout, Ms(10000)));
+      } catch (const std::exception&) {
+      }
+    }
+    throw std::invalid_argument(refused);
+  }
 }
 
 LearnerGroup::~LearnerGroup() {

@@ -36,6 +36,9 @@ struct GroupConfig {
   int size = 1;            // ranks, >= 1 (1: no group)
   int rank = 0;            // this process, in [0, size)
   double timeout_s = 60.0; // bound on joining and on every collective [s]
+  // the group's shared secret (--group-secret; "": none): every rank proves it when it joins and
+  // rank 0 proves it back; a process without it is refused and the group waits on for the rank
+  std::string secret;
   bool enabled() const { return size > 1; }
 };
 
@@ -88,6 +91,8 @@ class LearnerGroup {
   std::vector<std::string> GatherStrings(const std::string& tag, const std::string& mine, double timeout_s);
 
  private:
+  void JoinAsRank(const common::KeyValues& identity);  // ranks 1..W-1
+  void AdmitRanks(const common::KeyValues& identity);  // rank 0
   [[noreturn]] void Fail(const std::string& what, const std::exception& e);
   // ranks whose heartbeat stopped (one when the store is gone: rank 0)
   std::vector<int> LostRanks();

@@ -16,6 +16,7 @@
 #include "common/codec.h"
 #include "learner/checkpoint.h"
 #include "learner/event_writer.h"
+#include "learner/fleet_pacer.h"
 #include "learner/learner.h"
 
 namespace macmappo::learner {
@@ -108,6 +109,14 @@ std::string Fmt(double x) {
   return buf;
 }
 
+// A duration as H:MM:SS (M:SS under an hour), "?" when unknown.
+std::string FormatEta(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const int64_t t = std::llround(s);
+  const int64_t h = t / 3600, m = (t / 60) % 60, sec = t % 60;
+  return h > 0 ? fmt::format("{}:{:02}:{:02}", h, m, sec) : fmt::format("{}:{:02}", m, sec);
+}
+
 // What every rank of a learner group must share: the build, the task and the training config.
 common::KeyValues GroupIdentity(const common::TaskSpec& task, const common::KeyValues& run_config) {
   common::KeyValues id = run_config;
@@ -172,7 +181,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
                "policy_lag_min,policy_lag_mean,policy_lag_max,policy_loss,value_loss,entropy,approx_kl,"
                "clip_fraction,explained_variance,actor_grad_norm,critic_grad_norm,lr,batch_transitions,"
                "batch_env_steps,update_s,wall_s,episode_cost,lagrange_multiplier,cost_value_loss,epochs,"
-               "entropy_coef,eval_env_steps,macro_duration_mean\n";
+               "entropy_coef,eval_env_steps,macro_duration_mean,transitions,dropped_stale\n";
   }
 
   std::unique_ptr<EventWriter> events = writer ? std::make_unique<EventWriter>(sc.run_dir) : nullptr;
@@ -198,20 +207,41 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   common::WeightsMessage current;
   uint32_t eval_round = 0;
   int64_t next_eval_at = sc.eval_every_episodes > 0 ? learner.counters().episodes + sc.eval_every_episodes : -1;
+  // pacing: what each registered worker may roll out (fleet_pacer.h)
+  FleetPacer pacer;
+  int64_t received_episodes = 0, received_transitions = 0;  // training episodes, for the estimates below
+  // a worker's envs finish their episodes together: num_envs x the episode length (the mean so
+  // far; before any arrived, max_cycles when the run sets it, else MPE's default of 25)
+  const auto wave_env_steps = [&]() -> int64_t {
+    int64_t length = 25;
+    if (received_episodes > 0) {
+      length = std::max<int64_t>(1, res.env_steps / received_episodes);
+    } else if (const auto it = sc.worker_config.find("max_cycles"); it != sc.worker_config.end()) {
+      length = std::max<int64_t>(1, std::atoll(it->second.c_str()));
+    }
+    return static_cast<int64_t>(sc.num_envs_per_worker) * length;
+  };
+  // the env steps the batch being filled needs, plus pace_ahead batches (a batch in transitions
+  // is converted at the env steps per transition seen so far)
+  const auto pace_target = [&]() -> int64_t {
+    double batch = static_cast<double>(learner.CurrentBatchSize());
+    if (config.batch_unit != "env_steps") {
+      batch *= received_transitions > 0 ? static_cast<double>(res.env_steps) / static_cast<double>(received_transitions) : 1.0;
+    }
+    return static_cast<int64_t>(std::ceil(batch * (1.0 + sc.pace_ahead)));
+  };
+  // the live fleet: registered, not gone, not said goodbye
+  const auto fleet_size = [&] {
+    int n = 0;
+    for (const auto& [id, a] : workers) n += id >= 0 && !a.gone && !a.said_goodbye ? 1 : 0;
+    return n;
+  };
   const auto make_weights = [&] {
     current.version = learner.counters().version;
     current.actor_blob = learner.ExportWeights().Serialize();
     current.eval_round = eval_round;
-    const int n = sc.expected_workers > 0 ? sc.expected_workers : std::max<int>(1, static_cast<int>(workers.size()));
+    const int n = std::max({1, sc.expected_workers, fleet_size()});
     current.eval_episodes = static_cast<uint32_t>(std::max(1, (sc.eval_episodes + n - 1) / n));
-    // the pacing follows a growing batch (batch_size_end): each worker's share of this batch
-    const int64_t base = config.batch_size;
-    current.env_steps_per_version =
-        sc.env_steps_per_version > 0
-            ? (sc.env_steps_per_version * learner.CurrentBatchSize() + base - 1) / base
-            : 0;
-    // what the workers handed in that the learner no longer holds (trained on, or dropped)
-    current.env_steps_consumed = res.env_steps - learner.pending_env_steps();
   };
   make_weights();
 
@@ -241,12 +271,22 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   };
   std::string stop_reason;
   bool draining = false;
+  // the heartbeat carries every worker's grant: sent once a second, and at once when one grew
+  const auto publish_heartbeat = [&] {
+    transport.Publish("h", common::EncodeLearnerHeartbeat({learner_id, learner.counters().version, pacer.Grants()}));
+    last_heartbeat = Clock::now();
+  };
+  const auto grant = [&] {
+    if (sc.pace && !draining && pacer.Grant(learner.pending_env_steps(), pace_target(), wave_env_steps(), Clock::now())) {
+      publish_heartbeat();
+    }
+  };
 
+  // env steps trained on (a group's: the same on every rank after every update); never data
+  // received and dropped
+  const auto trained_env_steps = [&] { return learner.counters().env_steps - learner.pending_env_steps(); };
   const auto budget_reached = [&]() -> std::string {
-    // a group counts what the group trained on (the same on every rank after every update)
-    const int64_t steps = grouped ? learner.counters().env_steps - learner.pending_env_steps()
-                                  : std::max(learner.counters().env_steps, res.env_steps);
-    if (sc.env_steps_budget > 0 && steps >= sc.env_steps_budget) return "env-steps budget";
+    if (sc.env_steps_budget > 0 && trained_env_steps() >= sc.env_steps_budget) return "env-steps budget";
     if (sc.updates_budget > 0 && learner.counters().updates >= sc.updates_budget) return "updates budget";
     if (sc.wall_clock_s > 0 && now_s() >= sc.wall_clock_s) return "wall-clock budget";
     if (stop != nullptr && stop->load()) return "interrupted";
@@ -273,9 +313,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         r.run_config = sc.worker_config;
         r.num_envs = sc.num_envs_per_worker;
         r.base_seed = sc.base_seed + static_cast<uint64_t>(rank) * kRankSeedStride;
-        r.env_steps_per_version = sc.env_steps_per_version;
         r.learner_id = learner_id;
-        r.pace_workers = std::max(1, sc.expected_workers);
+        r.paced = sc.pace && sc.learning;
       }
       transport.Reply(common::EncodeConfigReply(r));
       return;
@@ -296,7 +335,12 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       a.last_seen = Clock::now();
       make_weights();
       r.weights = current;
-      spdlog::info("learner: worker {} joined ({} registered)", req.hello->worker_id, workers.size());
+      r.registration = pacer.Register(req.hello->worker_id, a.last_seen);
+      if (sc.pace && sc.learning) {
+        pacer.Grant(learner.pending_env_steps(), pace_target(), wave_env_steps(), a.last_seen);
+        r.granted_env_steps = pacer.granted(req.hello->worker_id);
+      }
+      spdlog::info("learner: worker {} joined (fleet: {} workers)", req.hello->worker_id, fleet_size());
     }
     transport.Reply(common::EncodeHelloReply(r));
   };
@@ -320,7 +364,11 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
     WorkerAccount& a = it->second;
     a.last_seen = Clock::now();
-    a.gone = false;
+    pacer.Seen(id, a.last_seen);
+    if (a.gone && !msg.goodbye) {
+      a.gone = false;
+      spdlog::info("learner: worker {} is back (fleet: {} workers)", id, fleet_size());
+    }
     if (msg.heartbeat) {
       a.reported_version = msg.heartbeat->policy_version;
       a.reported_at = a.last_seen;
@@ -338,6 +386,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       a.buffer_inc = std::max(a.buffer_inc, msg.goodbye->dropped_buffer);
       a.created_inc = std::max(a.created_inc, msg.goodbye->created_transitions_total);
       a.unfinished_inc = msg.goodbye->unfinished_transitions;
+      a.gone = false;
+      pacer.Leave(id);
+      if (!draining) spdlog::info("learner: worker {} left (fleet: {} workers)", id, fleet_size());
       return;
     }
     a.sent = std::max(a.sent, msg.rollout->sent_transitions_total);
@@ -364,6 +415,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       }
       if (res.first_data_s < 0) res.first_data_s = now_s();
       res.env_steps += s.length;
+      ++received_episodes;
+      received_transitions += n;
+      pacer.Received(id, s.length);
       if (!sc.learning) {
         a.unused_at_stop += n;  // benchmark mode: received and discarded
         continue;
@@ -404,11 +458,19 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     // receive until a batch is ready (or briefly idle)
     const common::LearnerTransport::Incoming in = transport.Poll(std::chrono::milliseconds(50));
     if (in.kind == common::LearnerTransport::Kind::kRequest) handle_request(in.bytes);
-    if (in.kind == common::LearnerTransport::Kind::kWorker) handle_worker(in.bytes);
+    if (in.kind == common::LearnerTransport::Kind::kWorker) {
+      const Clock::time_point r0 = Clock::now();
+      handle_worker(in.bytes);
+      res.receive_s += std::chrono::duration<double>(Clock::now() - r0).count();
+    }
+    grant();
+    if (res.full_fleet_s < 0 && sc.expected_workers > 0 && fleet_size() >= sc.expected_workers) {
+      res.full_fleet_s = now_s();
+      res.trained_at_full_fleet = trained_env_steps() - env_steps_start;
+    }
 
     if (Clock::now() - last_heartbeat >= std::chrono::seconds(1)) {
-      transport.Publish("h", common::EncodeLearnerHeartbeat({learner_id, learner.counters().version}));
-      last_heartbeat = Clock::now();
+      publish_heartbeat();
       report_transport();
       // A worker that missed a weights broadcast (a partition, a slow subscriber) acts with old
       // weights until the next update; when all it sends is too stale to train on and no other
@@ -438,7 +500,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         if (id >= 0 && !a.gone && !a.said_goodbye &&
             Clock::now() - a.last_seen > std::chrono::duration<double>(sc.worker_timeout_s)) {
           a.gone = true;
-          spdlog::warn("learner: worker {} silent for {:.0f} s, declared gone", id, sc.worker_timeout_s);
+          spdlog::warn("learner: worker {} silent for {:.0f} s, declared gone (fleet: {} workers)", id,
+                       sc.worker_timeout_s, fleet_size());
         }
       }
     }
@@ -477,6 +540,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     const double update_s = std::chrono::duration<double>(Clock::now() - t0).count();
     ++res.updates;
     res.update_s += update_s;
+    res.policy_lag_sum += st.policy_lag_mean;
     res.assembly_s += st.assembly_s;
     res.forward_s += st.forward_s;
     res.backward_s += st.backward_s;
@@ -489,6 +553,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
     make_weights();
     publish_weights();
+    grant();
     if (eval_fresh) {
       last_eval_return = Mean(eval_returns);
       last_eval_team = Mean(eval_team);
@@ -496,20 +561,21 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       last_eval_env_steps = at != eval_round_env_steps.end() ? at->second : -1;
       eval_round_env_steps.erase(eval_round_env_steps.begin(), eval_round_env_steps.lower_bound(eval_acc_round));
     }
+    // rates and the ETA count env steps trained on
     const double t = now_s();
-    rates.Add(t, learner.counters().env_steps);
+    rates.Add(t, trained_env_steps());
     const double r10 = rates.Rate(t, 10.0), r60 = rates.Rate(t, 60.0);
     double eta = std::nan("");
-    if (sc.env_steps_budget > 0 && r60 > 0) eta = static_cast<double>(sc.env_steps_budget - learner.counters().env_steps) / r60;
+    if (sc.env_steps_budget > 0 && r60 > 0) eta = static_cast<double>(sc.env_steps_budget - trained_env_steps()) / r60;
     spdlog::info(
         "update {} | env steps {} ({:.0f}/s 10s, {:.0f}/s 60s) | episodes {} | return {:.3f} eval {} | cost {:.3f} | "
-        "macro/ep {:.1f} | lag {:.0f}/{:.2f}/{:.0f} | pi {:.4f} v {:.4f} ent {:.3f} kl {:.4f}{} | ETA {}",
-        st.update, learner.counters().env_steps, r10, r60, learner.counters().episodes, Mean(ep_returns),
+        "macro/ep {:.1f} | lag {:.0f}/{:.2f}/{:.0f} | pi {:.4f} v {:.4f} ent {:.3f} kl {:.4f}{} | fleet {} | ETA {}",
+        st.update, trained_env_steps(), r10, r60, learner.counters().episodes, Mean(ep_returns),
         Fmt(last_eval_return), Mean(ep_costs), Mean(ep_macros), st.policy_lag_min, st.policy_lag_mean,
         st.policy_lag_max, st.policy_loss, st.value_loss, st.entropy, st.approx_kl,
         config.ppo.constrained() ? fmt::format(" | ep cost {:.3f} lambda {:.3f}", st.episode_cost, st.lagrange_multiplier)
                                  : std::string(),
-        std::isnan(eta) ? std::string("?") : Fmt(eta) + " s");
+        fleet_size(), FormatEta(eta));
     if (grouped) {
       spdlog::info("learner group: rank {} update {} weights {:016x} (all-reduce {:.3f} s of {:.3f} s)", rank, st.update,
                    learner.WeightsChecksum(), st.allreduce_s, update_s);
@@ -531,7 +597,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
             << Fmt(st.lagrange_multiplier) << ',' << Fmt(st.cost_value_loss) << ',' << st.epochs << ','
             << Fmt(st.entropy_coef) << ','
             << (last_eval_env_steps >= 0 ? std::to_string(last_eval_env_steps) : std::string()) << ','
-            << Fmt(Mean(ep_durations)) << '\n';
+            << Fmt(Mean(ep_durations)) << ',' << learner.counters().transitions << ','
+            << learner.counters().dropped_stale << '\n';
     metrics.flush();
     // the same scalars for TensorBoard, x = env steps
     const int64_t x = learner.counters().env_steps;
@@ -583,8 +650,9 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   if (result != nullptr) *result = res;
 
   // stop: final checkpoint, tell the workers, collect their goodbyes for the accounting
-  spdlog::info("learner: stopping ({}) at update {}, {} env steps", stop_reason, learner.counters().updates,
-               learner.counters().env_steps);
+  spdlog::info("learner: stopping ({}) at update {}, {} env steps trained{} ({} received{})", stop_reason,
+               learner.counters().updates, trained_env_steps(), grouped ? " by the group" : "", res.env_steps,
+               grouped ? " by this rank" : "");
   // a group's checkpoint holds what the group trained on: every rank's pending batch is dropped
   const int64_t discarded = grouped ? learner.DiscardPending() : 0;
   if (writer) {
@@ -646,9 +714,11 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
   acc["env_steps"] = learner.counters().env_steps;
   acc["updates"] = learner.counters().updates;
   acc["version"] = learner.counters().version;
+  // what this rank's own batches held since the start (a group's ranks sum to the group's), and
+  // the env steps of every training episode that arrived (used, stale or unused)
+  acc["env_steps_trained"] = env_steps_trained;
+  acc["env_steps_received"] = res.env_steps;
   if (grouped) {
-    // what this rank's own batches held: the ranks' sum is the group's env steps since the start
-    acc["env_steps_trained"] = env_steps_trained;
     acc["env_steps_start"] = env_steps_start;
     acc["rank"] = rank;
     if (!res.group_error.empty()) acc["group_error"] = res.group_error;
@@ -688,12 +758,16 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     }
   }
   if (writer) std::ofstream(fs::path(sc.run_dir) / "accounting.json") << acc.dump(1) << '\n';
+  if (result != nullptr) {
+    result->created_transitions = total.created;
+    result->dropped_stale = total.dropped_stale;
+  }
   // every created transition ends as exactly one of these
   spdlog::info("learner: accounting: created {} = used {} + stale {} + invalid {} + incomplete {} + full buffer {} + "
-               "unused at the stop {} (sent {}, received {}, accepted {})",
+               "unused at the stop {} (sent {}, received {}, accepted {}); env steps: {} trained, {} received",
                total.created, used, total.dropped_stale, total.dropped_invalid, total.dropped_incomplete,
-               total.dropped_buffer, total.unused_at_stop + learner.pending_transitions(), total.sent, total.received,
-               total.accepted);
+               total.dropped_buffer, total.unused_at_stop + discarded + learner.pending_transitions(), total.sent, total.received,
+               total.accepted, trained_env_steps() - env_steps_start, res.env_steps);
   if (!res.group_error.empty()) {
     spdlog::error("learner: stopped because the group lost a rank{}; restart the whole group with --resume",
                   writer ? " (rank 0 wrote a checkpoint of the last complete update)" : "");

@@ -32,8 +32,9 @@ struct ServerConfig {
   int eval_episodes = 10;                    // deterministic episodes per round, all workers
   double worker_timeout_s = 30.0;            // a silent worker is declared gone
   double drain_s = 5.0;                      // at stop, wait this long for workers' goodbyes
-  int expected_workers = 0;                  // for the evaluation split; 0: workers registered
-  int64_t env_steps_per_version = 0;         // worker pacing (0: unpaced); see ConfigReply
+  int expected_workers = 0;                  // a hint for the evaluation split (0: the live workers)
+  bool pace = true;                          // grant workers what the learner will train on (fleet_pacer.h)
+  double pace_ahead = 0.0;                   // batches the fleet may roll out beyond the one being filled
   bool learning = true;                      // false: receive and discard (pipeline benchmark)
   common::TransportConfig transport;
   common::KeyValues worker_config;           // what workers need: scenario, params, macro, policy
@@ -61,6 +62,13 @@ struct ServerResult {
   double allreduce_s = 0.0;       // learner group: thread time in collectives
   int64_t trained_env_steps = 0;  // env steps of the batches trained on (a group's: every rank's)
   std::string group_error;        // learner group: why the group stopped early (a lost rank); "" if not
+  double receive_s = 0.0;         // time in receiving, decoding and appending workers' messages [s]
+  double policy_lag_sum = 0.0;    // the updates' mean policy lags, summed (over `updates`)
+  // when the live fleet first reached expected_workers (> 0), and what had been trained by then
+  double full_fleet_s = -1.0;
+  int64_t trained_at_full_fleet = 0;
+  int64_t created_transitions = 0;  // the accounting's total created (after the workers' goodbyes)
+  int64_t dropped_stale = 0;        // ... of which dropped as stale
 };
 
 // Runs until a budget is reached or `stop` becomes true (then a final checkpoint is written).

@@ -5,8 +5,20 @@
 # end-of-run accounting. Fails when training hangs (no progress line for 60 s), when the run
 # does not end cleanly, when RSS after the first third grows by more than SOAK_RSS_SLACK=10%,
 # or when the accounting does not reconcile. Needs a built tree (scripts/build.sh).
+#
+#   bash scripts/soak.sh --hosts   (root) the multi-host soak instead: three network namespaces as
+#     worker hosts, each with a host launcher, whose links go down and come back and whose
+#     processes are killed and started again on a schedule, for SOAK_SECONDS (default 180);
+#     FleetMultiHostTest in tests/runtime/fleet_runtime_test.cc, which the test suite runs for 40 s.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if [ "${1:-}" = "--hosts" ]; then
+  [ "$(id -u)" -eq 0 ] || { echo "soak: --hosts needs root (network namespaces)" >&2; exit 2; }
+  MACMAPPO_FLEET_SOAK_S="${SOAK_SECONDS:-180}" exec build/bin/runtime_test --gtest_filter='FleetMultiHostTest.*'
+elif [ $# -gt 0 ]; then
+  echo "soak: unknown argument '$1' (allowed: --hosts, or nothing for the single-machine soak)" >&2
+  exit 2
+fi
 secs="${SOAK_SECONDS:-600}"
 workers="${SOAK_WORKERS:-4}"
 kill_every="${SOAK_KILL_EVERY:-60}"

@@ -27,6 +27,7 @@ macmappo_add_test(actor_macro_test
 
 macmappo_add_test(learner_core_test
   SOURCES
+    learner/fleet_pacer_test.cc
     learner/gae_test.cc
   LIBS macmappo::learner_core)
 
@@ -59,6 +60,7 @@ macmappo_add_test(common_policy_test
 
 macmappo_add_test(runtime_test
   SOURCES
+    runtime/fleet_runtime_test.cc
     runtime/group_runtime_test.cc
     runtime/runtime_test.cc
   LIBS macmappo::common macmappo::actor_overrides nlohmann_json::nlohmann_json

@@ -102,20 +102,13 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   Clock::time_point last_broadcast = Clock::now();
   uint32_t eval_round = hreply->hello->weights.eval_round;
   uint32_t eval_episodes = hreply->hello->weights.eval_episodes;
-  // Pacing: the worker steps while the env steps of training episodes it finished since it joined
-  // are below its 1 / pace_workers of what the learner consumed since then (each broadcast says:
-  // env_steps_consumed) plus one share of the batch (env_steps_per_version: the ConfigReply's,
-  // then each broadcast's, which follows a growing batch; 0: unpaced). Its envs end their
-  // episodes together in waves of num_envs x max_cycles env steps, which need not fit a share:
-  // it stops at the first wave past its allowance, and what the learner did not use yet counts
-  // against the next. (A share per version, rounded up to whole waves, gave a version up to
-  // workers x wave env steps: the excess aged past max_policy_lag and was dropped.)
-  int64_t pace_steps = run.env_steps_per_version;
-  const int64_t pace_workers = std::max(1, run.pace_workers);
-  const auto follow_pacing = [&](const common::WeightsMessage& w) {
-    if (run.env_steps_per_version > 0 && w.env_steps_per_version > 0) pace_steps = w.env_steps_per_version;
-  };
-  follow_pacing(hreply->hello->weights);
+  // Pacing: a paced worker steps while the env steps of training episodes it finished since it
+  // registered are below its grant, which the learner raises as it trains on what the fleet
+  // handed in (proto WorkerGrant); the grant comes in the hello reply, then in the learner's
+  // heartbeats (grants of another registration are not this one's).
+  bool paced = run.paced;
+  uint32_t registration = hreply->hello->registration;
+  int64_t granted = hreply->hello->granted_env_steps;
 
   // 3. step, push, apply weights
   std::vector<common::EpisodeRecord> pending;  // oldest first
@@ -125,18 +118,14 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   bool stopping = false;
   bool need_register = false;
   int64_t finished_steps = 0;     // env steps of finished training episodes
-  // pacing bases: the learner's env_steps_consumed and this worker's finished_steps when it
-  // (re)joined; a pause that runs out moves pace_finished_base so that one more share is allowed
-  int64_t pace_consumed_base = hreply->hello->weights.env_steps_consumed;
-  int64_t pace_consumed = pace_consumed_base;
-  int64_t pace_finished_base = 0;
-  const auto pace_allowed = [&] { return (pace_consumed - pace_consumed_base) / pace_workers + pace_steps; };
+  int64_t finished_at_registration = 0;  // finished_steps when it (re)registered
   bool dropping = false;          // the buffer overflowed since the last successful send
   bool dropping_since_fail = false;  // a send failed since the last successful one
   Clock::time_point last_failed_send{};
   int64_t finished_transitions = 0;  // transitions of finished training episodes
+  bool pausing = false;
+  double paused_s = 0.0;          // time spent waiting for a grant
   Clock::time_point paused_since{};
-  int64_t pauses_ran_out = 0;     // pacing pauses that ended without new weights (5 s)
   std::optional<std::string> pushed_back;  // a broadcast received while pausing
   std::string stop_reason = "local stop";
   double step_s = 0.0, encode_s = 0.0, send_s = 0.0;  // where the loop's time goes
@@ -204,6 +193,12 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
         need_register = true;  // a different learner process answers at this address now
         continue;
       }
+      if (msg.heartbeat) {
+        for (const common::WorkerGrant& g : msg.heartbeat->grants) {
+          if (g.worker_id == wc.worker_id && g.registration == registration) granted = std::max(granted, g.env_steps);
+        }
+        continue;
+      }
       if (msg.stop_reason) {
         stopping = true;
         stop_reason = *msg.stop_reason;
@@ -211,8 +206,6 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       }
       if (msg.weights && msg.weights->version > worker.policy_version()) {
         worker.LoadWeights(common::WeightsBlob::Parse(msg.weights->actor_blob));
-        follow_pacing(*msg.weights);
-        pace_consumed = std::max(pace_consumed, msg.weights->env_steps_consumed);
         ++versions_received;
         if (msg.weights->eval_round > eval_round) {
           eval_round = msg.weights->eval_round;
@@ -256,27 +249,29 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       }
       learner_id = c2->config->learner_id;
       worker.LoadWeights(common::WeightsBlob::Parse(h2->hello->weights.actor_blob));
-      follow_pacing(h2->hello->weights);
       ++versions_received;
       eval_round = h2->hello->weights.eval_round;
-      pace_consumed_base = pace_consumed = h2->hello->weights.env_steps_consumed;
-      pace_finished_base = finished_steps;
-      paused_since = Clock::time_point{};
-      // the new learner accounts from zero
+      paced = c2->config->paced;
+      registration = h2->hello->registration;
+      granted = h2->hello->granted_env_steps;
+      finished_at_registration = finished_steps;
+      // the new learner accounts from zero: of what this worker created, the episodes still in its
+      // buffer and those running now are the new learner's, the rest was the old one's
       sent_total = 0;
       batch_seq = 0;
+      finished_transitions = pending_transitions;
+      dropped_buffer = 0;
       last_broadcast = Clock::now();
       need_register = false;
       spdlog::info("worker {}: registered again at version {}", wc.worker_id, worker.policy_version());
     }
 
-    // on-policy pacing: once it handed in its allowance, wait for the learner to consume more
-    if (pace_steps > 0 &&
-        finished_steps - pace_finished_base >= pace_allowed() &&
-        (paused_since == Clock::time_point{} || Clock::now() - paused_since < std::chrono::seconds(5))) {
-      // (a pause longer than 5 s means the learner waits for data that other, missing workers
-      // would have sent: go on with one more share rather than deadlock)
-      if (paused_since == Clock::time_point{}) paused_since = Clock::now();
+    // on-policy pacing: once it finished its grant, wait for the learner to grant more
+    if (paced && finished_steps - finished_at_registration >= granted) {
+      if (!pausing) {
+        pausing = true;
+        paused_since = Clock::now();
+      }
       flush(true);
       if (auto b = transport.PollBroadcast(milliseconds(100))) pushed_back = std::move(*b);
       if (Clock::now() - last_heartbeat >= std::chrono::duration<double>(cfg.heartbeat_s)) {
@@ -285,16 +280,10 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       }
       continue;
     }
-
-    if (paused_since != Clock::time_point{} && Clock::now() - paused_since >= std::chrono::seconds(5)) {
-      pace_finished_base = finished_steps - (pace_allowed() - pace_steps);  // one more share
-      if (pauses_ran_out++ == 0) {
-        spdlog::warn("worker {}: no new weights 5 s after its share of a batch ({} env steps) on version {}; going "
-                     "on (the learner waits for more data than the workers' shares: missing workers?)",
-                     wc.worker_id, pace_steps, worker.policy_version());
-      }
+    if (pausing) {
+      pausing = false;
+      paused_s += std::chrono::duration<double>(Clock::now() - paused_since).count();
     }
-    paused_since = Clock::time_point{};
 
     // one decision round over every env
     finished.clear();
@@ -341,15 +330,13 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
   transport.Send(common::EncodeGoodbye({wc.worker_id, sent_total, versions_received, worker.policy_version(),
                                         dropped_buffer, first_version, finished_transitions + unfinished,
                                         unfinished}));
-  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer; pacing pauses "
-               "that ran out: {}; peak RSS {:.0f} MB",
-               wc.worker_id, stop_reason, sent_total, dropped_buffer, pauses_ran_out,
-               static_cast<double>(PeakRssKib(::getpid())) / 1024.0);
+  spdlog::info("worker {}: stopping ({}); sent {} transitions, dropped {} from a full buffer; peak RSS {:.0f} MB",
+               wc.worker_id, stop_reason, sent_total, dropped_buffer, static_cast<double>(PeakRssKib(::getpid())) / 1024.0);
   const double loop_s = std::max(1e-9, std::chrono::duration<double>(Clock::now() - loop_start).count());
-  spdlog::info("worker {}: time: stepping {:.0f}%, encoding {:.0f}%, sending {:.0f}%, the rest (control, "
-               "pauses) {:.0f}%",
-               wc.worker_id, 100 * step_s / loop_s, 100 * encode_s / loop_s, 100 * send_s / loop_s,
-               100 * (loop_s - step_s - encode_s - send_s) / loop_s);
+  spdlog::info("worker {}: time: stepping {:.0f}%, encoding {:.0f}%, sending {:.0f}%, waiting for a grant {:.0f}%, "
+               "the rest (control) {:.0f}%",
+               wc.worker_id, 100 * step_s / loop_s, 100 * encode_s / loop_s, 100 * send_s / loop_s, 100 * paused_s / loop_s,
+               100 * std::max(0.0, loop_s - step_s - encode_s - send_s - paused_s) / loop_s);
   return 0;
 }
 

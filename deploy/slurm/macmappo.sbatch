@@ -49,6 +49,8 @@ keys="$run_dir/keys"
 (umask 077 && mkdir -p "$keys")
 [ -f "$keys/learner.key" ] || "$bin" keygen --out "$keys/learner" > /dev/null
 [ -f "$keys/worker.key" ] || "$bin" keygen --out "$keys/worker" > /dev/null
+# and the learner group's shared secret (every rank proves it when it joins)
+[ -f "$keys/group.secret" ] || (umask 077 && head -c 32 /dev/urandom | base64 > "$keys/group.secret")
 
 # CPUs: every node's, less the learner's share on the first
 cpus="${SLURM_CPUS_ON_NODE:-1}"
@@ -78,7 +80,8 @@ if [ "$per_node" -ge 1 ]; then
     bin="$1" run_dir="$2" config="$3" host="$4" ranks="$5" workers="$6" timeout="$7" rank0_log="$8" tag="$9"
     shift 9
     rank="$SLURM_PROCID"
-    common=(--group-size "$ranks" --rank "$rank" --group-timeout "$timeout" --workers "$workers" --run-dir "$run_dir")
+    common=(--group-size "$ranks" --rank "$rank" --group-timeout "$timeout" --group-secret "$run_dir/keys/group.secret"
+            --workers "$workers" --run-dir "$run_dir")
     if [ "$rank" = 0 ]; then
       exec "$bin" train --group "tcp://$host:0" "${common[@]}" --auto-resume --config "$config" "$@" >> "$rank0_log" 2>&1
     fi

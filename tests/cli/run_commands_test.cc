@@ -1,5 +1,6 @@
 // `macmappo train` configuration handling, the shipped configs and the deployment files.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -65,6 +66,34 @@ TEST(TrainCommandTest, BadKeysAndValuesNameTheKey) {
   r = RunCli("train --dry-run entropy_schedule=linear env_steps=1000");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("entropy_schedule=linear\n"), std::string::npos) << r.output;
+}
+
+// A learner group on an address other machines can reach takes the group's secret or an explicit
+// --insecure, as the rollout side takes CURVE or --insecure; loopback needs neither.
+TEST(TrainCommandTest, AGroupOnANetworkNeedsItsSecretOrInsecure) {
+  const std::string group = "train --dry-run --group tcp://10.213.9.1:5000 --group-size 2 --rank 1";
+  auto r = RunCli(group);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("can be reached from other machines: give every rank --group-secret FILE"), std::string::npos)
+      << r.output;
+  r = RunCli(group + " --insecure");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("can join the group as a rank"), std::string::npos) << r.output;
+  const fs::path dir = fs::temp_directory_path() / ("group_secret_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  ASSERT_EQ(std::system(("printf short > " + (dir / "short").string()).c_str()), 0);
+  ASSERT_EQ(std::system(("head -c 32 /dev/urandom | base64 > " + (dir / "good").string()).c_str()), 0);
+  r = RunCli(group + " --group-secret " + (dir / "short").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds 5 bytes, at least 16 needed"), std::string::npos) << r.output;
+  r = RunCli(group + " --group-secret " + (dir / "missing").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("cannot read the file"), std::string::npos) << r.output;
+  r = RunCli(group + " --group-secret " + (dir / "good").string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  r = RunCli("train --dry-run --group tcp://127.0.0.1:5000 --group-size 2 --rank 1");
+  EXPECT_EQ(r.exit_code, 0) << "loopback needs neither: " << r.output;
+  fs::remove_all(dir);
 }
 
 TEST(DeployTest, ComposeFileValidates) {

@@ -242,32 +242,35 @@ TEST(CodecTest, ControlMessagesRoundTrip) {
   c.run_config = {{"scenario", "simple"}, {"gamma", "0.9"}};
   c.num_envs = 8;
   c.base_seed = 77;
-  c.env_steps_per_version = 400;
+  c.paced = true;
   ReplyDecoded rep;
   ASSERT_EQ(DecodeReply(EncodeConfigReply(c), rep), "");
   EXPECT_EQ(rep.config->run_config, c.run_config);
-  EXPECT_EQ(rep.config->env_steps_per_version, 400);
-  EXPECT_EQ(rep.config->pace_workers, 0) << "unset";
-  c.pace_workers = 3;
-  ASSERT_EQ(DecodeReply(EncodeConfigReply(c), rep), "");
-  EXPECT_EQ(rep.config->pace_workers, 3);
-  c.pace_workers = -1;
-  EXPECT_NE(DecodeReply(EncodeConfigReply(c), rep).find("pace_workers"), std::string::npos);
-  c.pace_workers = 0;
-  HelloReplyMessage hr{true, "", {3, "blob", 2, 5}};
+  EXPECT_TRUE(rep.config->paced);
+  HelloReplyMessage hr{true, "", {3, "blob", 2, 5}, 17, 1600};
   ASSERT_EQ(DecodeReply(EncodeHelloReply(hr), rep), "");
   EXPECT_EQ(rep.hello->weights.actor_blob, "blob");
   EXPECT_EQ(rep.hello->weights.eval_round, 2u);
+  EXPECT_EQ(rep.hello->registration, 17u);
+  EXPECT_EQ(rep.hello->granted_env_steps, 1600);
+  hr.granted_env_steps = -1;
+  EXPECT_NE(DecodeReply(EncodeHelloReply(hr), rep).find("granted_env_steps -1 < 0"), std::string::npos);
 
   BroadcastDecoded b;
   ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({9, "w", 1, 2}), b), "");
   EXPECT_EQ(b.weights->version, 9);
-  EXPECT_EQ(b.weights->env_steps_per_version, 0) << "unset: the worker keeps the ConfigReply's pacing";
-  ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({10, "w", 1, 2, 1200}), b), "");
-  EXPECT_EQ(b.weights->env_steps_per_version, 1200);
-  EXPECT_EQ(b.weights->env_steps_consumed, 0);
-  ASSERT_EQ(DecodeBroadcast(EncodeWeightsBroadcast({11, "w", 1, 2, 1200, 123456}), b), "");
-  EXPECT_EQ(b.weights->env_steps_consumed, 123456);
+  // the heartbeat carries every worker's grant
+  ASSERT_EQ(DecodeBroadcast(EncodeLearnerHeartbeat({42, 3, {{0, 1, 400}, {5, 2, 1200}}}), b), "");
+  ASSERT_TRUE(b.heartbeat);
+  EXPECT_EQ(b.heartbeat->learner_id, 42u);
+  ASSERT_EQ(b.heartbeat->grants.size(), 2u);
+  EXPECT_EQ(b.heartbeat->grants[1].worker_id, 5);
+  EXPECT_EQ(b.heartbeat->grants[1].registration, 2u);
+  EXPECT_EQ(b.heartbeat->grants[1].env_steps, 1200);
+  EXPECT_NE(DecodeBroadcast(EncodeLearnerHeartbeat({42, 3, {{0, 1, -5}}}), b).find("both must be >= 0"),
+            std::string::npos);
+  EXPECT_NE(DecodeBroadcast(EncodeLearnerHeartbeat({42, 3, {{-1, 1, 5}}}), b).find("both must be >= 0"),
+            std::string::npos);
   ASSERT_EQ(DecodeBroadcast(EncodeStopBroadcast("budget"), b), "");
   EXPECT_EQ(*b.stop_reason, "budget");
 }

@@ -92,14 +92,14 @@ int main(int argc, char** argv) {
   config.worker_id = 1;
   config.run_config = {{"scenario", "simple_spread"}, {"lr", "7e-4"}};
   config.num_envs = 4;
-  config.env_steps_per_version = 1000;
+  config.paced = true;
   config.learner_id = 42;
   Write(root / "fuzz_reply", "config", EncodeConfigReply(config));
-  Write(root / "fuzz_reply", "hello", EncodeHelloReply({true, "", w}));
+  Write(root / "fuzz_reply", "hello", EncodeHelloReply({true, "", w, 3, 800}));
   Write(root / "fuzz_reply", "refused", EncodeHelloReply({false, "spec differs", {}}));
 
   Write(root / "fuzz_broadcast", "weights", EncodeWeightsBroadcast(w));
   Write(root / "fuzz_broadcast", "stop", EncodeStopBroadcast("updates budget"));
-  Write(root / "fuzz_broadcast", "heartbeat", EncodeLearnerHeartbeat({42, 3}));
+  Write(root / "fuzz_broadcast", "heartbeat", EncodeLearnerHeartbeat({42, 3, {{0, 1, 400}, {1, 2, 800}}}));
   return 0;
 }

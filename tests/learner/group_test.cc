@@ -53,7 +53,7 @@ void RunRanks(int w, double timeout_s, const std::function<void(int, LearnerGrou
   std::vector<std::future<void>> ranks;
   for (int r = 0; r < w; ++r) {
     ranks.push_back(std::async(std::launch::async, [&, r] {
-      GroupConfig g{"tcp://127.0.0.1:0", w, r, timeout_s};
+      GroupConfig g{"tcp://127.0.0.1:0", w, r, timeout_s, ""};
       if (r > 0) {
         if (got.wait_for(kWait) != std::future_status::ready) throw std::runtime_error("rank 0 never bound");
         g.address = got.get();
@@ -197,13 +197,13 @@ TEST(LearnerGroupTest, ARankThatDiffersIsRefusedWithTheKeysThatDiffer) {
   std::promise<std::string> address;
   auto got = address.get_future();
   auto rank0 = std::async(std::launch::async, [&] {
-    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 30.0}, {{"scenario", "simple_spread"}, {"lr", "0.0007"}},
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 30.0, ""}, {{"scenario", "simple_spread"}, {"lr", "0.0007"}},
                    [&](const std::string& a) { address.set_value(a); });
   });
   ASSERT_EQ(got.wait_for(kWait), std::future_status::ready);
   const std::string a = got.get();
   try {
-    LearnerGroup g({a, 2, 1, 30.0}, {{"scenario", "simple"}, {"lr", "0.0007"}});
+    LearnerGroup g({a, 2, 1, 30.0, ""}, {{"scenario", "simple"}, {"lr", "0.0007"}});
     ADD_FAILURE() << "rank 1 joined with another scenario";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("rank 1 refused"), std::string::npos) << e.what();
@@ -216,10 +216,58 @@ TEST(LearnerGroupTest, ARankThatDiffersIsRefusedWithTheKeysThatDiffer) {
   EXPECT_THROW(rank0.get(), std::invalid_argument) << "rank 0 does not start a group it refused a rank of";
 }
 
+// The group's secret: a process without it (or with another) that joins as rank 1 is refused,
+// saying why, and the group goes on waiting for the real rank 1, which proves the secret and joins;
+// a rank with a secret does not join a rank 0 that cannot prove it back.
+TEST(LearnerGroupTest, AProcessWithoutTheGroupSecretIsRefusedAndTheGroupFormsWithoutIt) {
+  const std::string secret = "a-shared-secret-of-the-group-0123";
+  std::promise<std::string> address;
+  auto got = address.get_future();
+  auto rank0 = std::async(std::launch::async, [&] {
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 30.0, secret}, {{"scenario", "simple_spread"}},
+                   [&](const std::string& a) { address.set_value(a); });
+    return g.size();
+  });
+  ASSERT_EQ(got.wait_for(kWait), std::future_status::ready);
+  const std::string a = got.get();
+  for (const std::string& wrong : {std::string(), std::string("another-secret-of-16-bytes-or-more")}) {
+    try {
+      LearnerGroup g({a, 2, 1, 30.0, wrong}, {{"scenario", "simple_spread"}});
+      ADD_FAILURE() << "joined with secret '" << wrong << "'";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("rank 1 refused: "), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(wrong.empty() ? "it has no group secret" : "is not this group's"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_EQ(rank0.wait_for(std::chrono::milliseconds(0)), std::future_status::timeout) << "rank 0 waits on";
+  {
+    LearnerGroup g({a, 2, 1, 30.0, secret}, {{"scenario", "simple_spread"}});
+    EXPECT_EQ(g.rank(), 1);
+    ASSERT_EQ(rank0.wait_for(kWait), std::future_status::ready);
+    EXPECT_EQ(rank0.get(), 2) << "the group formed";
+  }
+  // the other way round: rank 0 without a secret cannot prove one, and rank 1 with one refuses it
+  std::promise<std::string> open_address;
+  auto open_got = open_address.get_future();
+  auto open0 = std::async(std::launch::async, [&] {
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 5.0, ""}, {}, [&](const std::string& x) { open_address.set_value(x); });
+  });
+  ASSERT_EQ(open_got.wait_for(kWait), std::future_status::ready);
+  try {
+    LearnerGroup g({open_got.get(), 2, 1, 5.0, secret}, {});
+    ADD_FAILURE() << "joined a rank 0 that has no secret";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("did not prove the group secret"), std::string::npos) << e.what();
+  }
+  ASSERT_EQ(open0.wait_for(kWait), std::future_status::ready);
+}
+
 TEST(LearnerGroupTest, ARankThatNeverArrivesStopsRankZeroWithinTheTimeout) {
   const auto t0 = std::chrono::steady_clock::now();
   try {
-    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 1.0}, {});
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 1.0, ""}, {});
     ADD_FAILURE() << "a group of 2 formed with one rank";
   } catch (const GroupError& e) {
     EXPECT_EQ(e.lost_rank(), 1);
@@ -243,13 +291,13 @@ TEST(LearnerGroupTest, ARankLostDuringAnUpdateIsNamedAndTheUpdateIsUndone) {
   auto l0 = std::make_unique<Learner>(data.task, lc), l1 = std::make_unique<Learner>(data.task, lc);
   auto rank1 = std::async(std::launch::async, [&] {
     if (got.wait_for(kWait) != std::future_status::ready) return;
-    auto g = std::make_unique<LearnerGroup>(GroupConfig{got.get(), 2, 1, 20.0}, common::KeyValues{});
+    auto g = std::make_unique<LearnerGroup>(GroupConfig{got.get(), 2, 1, 20.0, ""}, common::KeyValues{});
     l1->JoinGroup(g.get());
     g.reset();  // gone: its channels close and its heartbeat stops
     joined.set_value();
   });
   {
-    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 20.0}, {}, [&](const std::string& a) { address.set_value(a); });
+    LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 20.0, ""}, {}, [&](const std::string& a) { address.set_value(a); });
     Learner& l = *l0;
     l.JoinGroup(&g);
     ASSERT_EQ(joined.get_future().wait_for(kWait), std::future_status::ready);
@@ -282,12 +330,12 @@ TEST(LearnerGroupTest, BadGroupSettingsNameTheFlagAndWhatIsAllowed) {
     }
     return std::string();
   };
-  EXPECT_NE(message({"tcp://h:1", 2, 2, 60}).find("--rank 2: allowed 0 to"), std::string::npos);
-  EXPECT_NE(message({"tcp://h:1", 0, 0, 60}).find("--group-size 0: allowed 1 to 1024"), std::string::npos);
-  EXPECT_NE(message({"h:1", 2, 0, 60}).find("expected tcp://HOST:PORT"), std::string::npos);
-  EXPECT_NE(message({"tcp://h:0", 2, 1, 60}).find("port 0 (any free port) is for rank 0 only"), std::string::npos);
-  EXPECT_NE(message({"tcp://h:1", 2, 0, 0.5}).find("--group-timeout"), std::string::npos);
-  EXPECT_EQ(message({"tcp://h:1", 2, 1, 60}), "");
+  EXPECT_NE(message({"tcp://h:1", 2, 2, 60, ""}).find("--rank 2: allowed 0 to"), std::string::npos);
+  EXPECT_NE(message({"tcp://h:1", 0, 0, 60, ""}).find("--group-size 0: allowed 1 to 1024"), std::string::npos);
+  EXPECT_NE(message({"h:1", 2, 0, 60, ""}).find("expected tcp://HOST:PORT"), std::string::npos);
+  EXPECT_NE(message({"tcp://h:0", 2, 1, 60, ""}).find("port 0 (any free port) is for rank 0 only"), std::string::npos);
+  EXPECT_NE(message({"tcp://h:1", 2, 0, 0.5, ""}).find("--group-timeout"), std::string::npos);
+  EXPECT_EQ(message({"tcp://h:1", 2, 1, 60, ""}), "");
 }
 
 }  // namespace

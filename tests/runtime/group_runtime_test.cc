@@ -203,17 +203,24 @@ TEST(LearnerGroupRuntimeTest, AGroupOfTwoLearnsSimple) {
   fs::remove_all(zero);
 }
 
-// Two ranks, each with its own worker, in two network namespaces joined by a veth link: they
-// train together over it; then the link goes down in the middle of a run and both stop within
-// the group timeout, each naming the other.
+// Two ranks, each with its own worker, in two network namespaces joined by a veth link: with the
+// group's secret they train together over it (a process with another secret, joining as rank 1
+// first, is refused and the group waits on for the real one); then, a group on --insecure, the
+// link goes down in the middle of a run and both stop within the group timeout, each naming the
+// other.
 TEST(LearnerGroupMultiHostTest, RanksInSeparateNetworkNamespacesTrainAndAPartitionStopsBoth) {
   NetLab lab(1);
   if (!lab.why().empty()) GTEST_SKIP() << lab.why() << "; multi-host group test skipped";
   const std::string ip0 = lab.learner_ip(0);
-  const auto start = [&](const fs::path& run, const std::string& budget, int timeout) {
+  const fs::path secrets = TempDir("group_secrets");
+  fs::create_directories(secrets);
+  ASSERT_TRUE(Sh("head -c 32 /dev/urandom | base64 > " + (secrets / "group").string() +
+                 " && head -c 32 /dev/urandom | base64 > " + (secrets / "other").string()));
+  const std::string secret = " --group-secret " + (secrets / "group").string();
+  const auto start = [&](const fs::path& run, const std::string& budget, int timeout, const std::string& access) {
     auto r0 = std::make_unique<PipedChild>("ip netns exec " + lab.learner() + " " + kCli + " train --workers 1 --group tcp://" +
                                            ip0 + ":0 --group-size 2 --rank 0 --group-timeout " + std::to_string(timeout) +
-                                           " --run-dir " + run.string() + " " + budget);
+                                           access + " --run-dir " + run.string() + " " + budget);
     std::smatch m;
     std::string port;
     if (r0->ReadUntil("serves the group's store at tcp://" + ip0 + ":")) {
@@ -224,10 +231,16 @@ TEST(LearnerGroupMultiHostTest, RanksInSeparateNetworkNamespacesTrainAndAPartiti
   };
   const fs::path run = TempDir("group_netns"), run1 = TempDir("group_netns1");
   {
-    auto [r0, port] = start(run, kSmallRun, 30);
+    auto [r0, port] = start(run, kSmallRun, 30, secret);
     ASSERT_FALSE(port.empty()) << r0->log();
-    PipedChild r1("ip netns exec " + lab.worker(0) + " " + kCli + " train --workers 1 --group tcp://" + ip0 + ":" + port +
-                  " --group-size 2 --rank 1 --group-timeout 30 --run-dir " + run1.string() + " " + kSmallRun);
+    const std::string as_rank1 = "ip netns exec " + lab.worker(0) + " " + kCli + " train --workers 1 --group tcp://" + ip0 +
+                                 ":" + port + " --group-size 2 --rank 1 --group-timeout 30 --run-dir " + run1.string() + " ";
+    PipedChild stranger(as_rank1 + "--group-secret " + (secrets / "other").string() + " " + kSmallRun);
+    EXPECT_NE(stranger.Finish(std::chrono::seconds(60)), 0) << stranger.log();
+    EXPECT_NE(stranger.log().find("rank 1 refused: its group secret is not this group's"), std::string::npos)
+        << stranger.log();
+    EXPECT_TRUE(r0->ReadUntil("refused a process joining as rank 1")) << r0->log();
+    PipedChild r1(as_rank1 + secret + " " + kSmallRun);
     EXPECT_EQ(r0->Finish(std::chrono::seconds(120)), 0) << r0->log();
     EXPECT_EQ(r1.Finish(std::chrono::seconds(60)), 0) << r1.log();
     EXPECT_NE(r1.log().find("collectives on 10.213.1.2"), std::string::npos) << r1.log();
@@ -241,11 +254,12 @@ TEST(LearnerGroupMultiHostTest, RanksInSeparateNetworkNamespacesTrainAndAPartiti
   {
     const fs::path prun = TempDir("group_part"), prun1 = TempDir("group_part1");
     const std::string budget = "updates=1000 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=0 env_steps=0";
-    auto [r0, port] = start(prun, budget, 8);
+    auto [r0, port] = start(prun, budget, 8, " --insecure");
     ASSERT_FALSE(port.empty()) << r0->log();
+    EXPECT_NE(r0->log().find("can join the group as a rank"), std::string::npos) << r0->log();
     PipedChild r1("ip netns exec " + lab.worker(0) + " " + kCli + " train --workers 1 --group tcp://" + ip0 + ":" + port +
-                  " --group-size 2 --rank 1 --group-timeout 8 --run-dir " + prun1.string() + " " + budget);
-    ASSERT_TRUE(r0->ReadUntil("rank 0 update 3 weights")) << r0->log();
+                  " --group-size 2 --rank 1 --group-timeout 8 --insecure --run-dir " + prun1.string() + " " + budget);
+    ASSERT_TRUE(r0->ReadUntil("rank 0 update 3 weights")) << r0->log() << r1.log();
     ASSERT_TRUE(lab.SetLink(0, false));
     const auto t0 = std::chrono::steady_clock::now();
     EXPECT_EQ(r0->Finish(std::chrono::seconds(90)), 1) << r0->log();
@@ -262,6 +276,7 @@ TEST(LearnerGroupMultiHostTest, RanksInSeparateNetworkNamespacesTrainAndAPartiti
   }
   fs::remove_all(run);
   fs::remove_all(run1);
+  fs::remove_all(secrets);
 }
 
 }  // namespace

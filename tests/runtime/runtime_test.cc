@@ -121,16 +121,22 @@ TEST(RuntimeTest, BadMessagesNeverReachABatchAndAreCounted) {
 
 TEST(RuntimeTest, SeparateLearnerAndWorkerProcessesTrainTogether) {
   const fs::path run = TempDir("apart_run");
-  Child learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() + " --expected-workers 2 " +
-                kSmallRun);
+  // the learner alone, on its default flags; the workers join when they are up
+  Child learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
+                " updates=100000 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=60 eval_episodes=2 "
+                "env_steps=0");
   const std::string addr = learner.BoundAddress();
   ASSERT_FALSE(addr.empty()) << learner.log();
   Child w0(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
   Child w1(kCli + " worker --connect " + addr + " > /dev/null 2>&1");
+  ASSERT_TRUE(learner.ReadUntil("joined (fleet: 2 workers)")) << learner.log();
+  ASSERT_TRUE(learner.ReadUntil(" eval -")) << "an evaluation round came back: " << learner.log();
+  learner.Signal(SIGINT);
   EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0) << learner.log();
   EXPECT_EQ(w0.Wait(std::chrono::seconds(30)), 0) << w0.log();
   EXPECT_EQ(w1.Wait(std::chrono::seconds(30)), 0) << w1.log();
-  ExpectCompleteRun(run, 2, 4);
+  std::ifstream a(run / "accounting.json");
+  ExpectCompleteRun(run, 2, json::parse(a).at("updates").get<int>());
   fs::remove_all(run);
 }
 
@@ -222,14 +228,11 @@ TEST(RuntimeTest, ASilentWorkerIsDeclaredGoneAfterTheTimeoutAndWelcomedBack) {
 }
 
 // Envs that start together end together: 16 envs x 100 steps hand in 1,600 env steps at once, a
-// whole batch, though each of 2 workers' share is 800; and with every macro-action 4 steps long
-// (reaching never ends one) a growing batch's shares (e.g. 1,200 of 2,400) are not whole waves of
-// 8 envs x 100 steps. The workers pace themselves by what the learner consumed (each broadcast's
-// env_steps_consumed), so every version gets about a batch: nothing ages past max_policy_lag, and
-// little is left over at the stop. (A share per version rounded up to whole waves gave the first
-// case 3,200 env steps per version: lag 2.4, 6% stale and 43% unused at the stop of 100,000 env
-// steps; the second a lag of 0.9.)
-TEST(RuntimeTest, WavesOfEpisodesThatDoNotFitAShareArePacedByWhatTheLearnerConsumed) {
+// whole batch; and with every macro-action 4 steps long (reaching never ends one) a growing
+// batch (1,600 to 9,600) is not a whole number of waves of 8 envs x 100 steps. The learner grants
+// whole waves while what the fleet owes it falls short of the batch being filled, so every
+// version gets about a batch: nothing ages past max_policy_lag, and little is left at the stop.
+TEST(RuntimeTest, WavesOfEpisodesThatDoNotFitABatchArePacedByGrants) {
   struct Case {
     std::string keys;
     double max_lag;  // mean over updates of the batch's mean policy lag
@@ -242,7 +245,6 @@ TEST(RuntimeTest, WavesOfEpisodesThatDoNotFitAShareArePacedByWhatTheLearnerConsu
     PipedChild train(kCli + " train --workers 2 --run-dir " + run.string() + " " + c.keys +
                      " max_cycles=100 ppo_epochs=1 eval_every_episodes=0 env_steps=100000");
     ASSERT_EQ(train.Finish(), 0) << train.log();
-    EXPECT_EQ(train.log().find("no new weights 5 s after its share"), std::string::npos) << train.log();
     std::ifstream in(run / "accounting.json");
     const json a = json::parse(in);
     ExpectNothingLost(a);
@@ -260,10 +262,9 @@ TEST(RuntimeTest, WavesOfEpisodesThatDoNotFitAShareArePacedByWhatTheLearnerConsu
   }
 }
 
-// A growing batch (batch_size_end): the learner waits for more env steps each update, and each
-// weights broadcast tells the workers their share of the batch now, so a paced worker never sits
-// out the 5-s pause (with the first batch's share it did, every update after the first).
-TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfEachVersion) {
+// A growing batch (batch_size_end): the learner waits for more env steps each update and grants
+// the workers what the batch of the moment needs.
+TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfTheMoment) {
   const fs::path run = TempDir("growing_run");
   PipedChild learner(kCli + " learner --bind tcp://127.0.0.1:0 --run-dir " + run.string() +
                      " --expected-workers 1 batch_size=400 batch_size_end=2000 env_steps=12000 num_envs=4 "
@@ -273,8 +274,6 @@ TEST(RuntimeTest, AGrowingBatchPacesTheWorkersByTheBatchOfEachVersion) {
   PipedChild worker(kCli + " worker --connect " + addr);
   EXPECT_EQ(learner.Finish(), 0) << learner.log();
   EXPECT_EQ(worker.Finish(), 0) << worker.log();
-  EXPECT_EQ(worker.log().find("no new weights 5 s after its share"), std::string::npos) << worker.log();
-  EXPECT_NE(worker.log().find("pacing pauses that ran out: 0;"), std::string::npos) << worker.log();
   // the batches grew: the first update took ~400 env steps, the last well over 1,000
   const std::vector<std::string> batches = MetricsColumn(run, "batch_env_steps");
   ASSERT_GE(batches.size(), 2u);
@@ -511,8 +510,9 @@ TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
   {
     // the learner's namespace has a port space of its own; the kernel picks the port there
     Child learner("ip netns exec " + l + " " + kCli + " learner --bind tcp://0.0.0.0:0" + " --curve-secret " + k +
-                  "/learner.key --curve-allow " + k + "/allowed --run-dir " + run.string() + " --expected-workers 2 " +
-                  kSmallRun);
+                  "/learner.key --curve-allow " + k + "/allowed --run-dir " + run.string() +
+                  " updates=100000 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=60 eval_episodes=2 "
+                  "env_steps=0");
     const std::string bound = learner.BoundAddress();
     ASSERT_FALSE(bound.empty()) << learner.log();
     const int port = common::PortOf(bound);
@@ -530,15 +530,19 @@ TEST(RuntimeMultiHostTest, LearnerAndWorkersInSeparateNetworkNamespaces) {
              "/allowed/w0.key --curve-server " + k + "/learner.pub > /dev/null 2>&1");
     Child c1("ip netns exec " + w1 + " " + kCli + " worker" + at1 + " --curve-secret " + k +
              "/allowed/w1.key --curve-server " + k + "/learner.pub > /dev/null 2>&1");
+    // both train a while, then Ctrl-C stops the run
+    ASSERT_TRUE(learner.ReadUntil("joined (fleet: 2 workers)")) << learner.log();
+    ASSERT_TRUE(learner.ReadUntil(" eval -")) << "an evaluation round came back: " << learner.log();
+    learner.Signal(SIGINT);
     EXPECT_EQ(learner.Wait(std::chrono::seconds(120)), 0) << learner.log();
     EXPECT_EQ(c0.Wait(std::chrono::seconds(30)), 0) << c0.log();
     EXPECT_EQ(c1.Wait(std::chrono::seconds(30)), 0) << c1.log();
   }
   // only the two listed workers got in: theirs are the only messages (none invalid) and
   // accounted ids; the learner counted the refused handshakes
-  ExpectCompleteRun(run, 2, 4);
   std::ifstream a(run / "accounting.json");
   const json acc = json::parse(a);
+  ExpectCompleteRun(run, 2, acc.at("updates").get<int>());
   EXPECT_EQ(acc.at("workers").size(), 2u);
   EXPECT_EQ(acc.at("total").at("invalid_messages"), 0);
   EXPECT_GE(acc.at("transport").at("auth_denied").get<int>(), 1);
