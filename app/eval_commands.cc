@@ -53,22 +53,8 @@ int RunPipelineBench(const PipelineFlags& f) {
   std::vector<double> base, off, on, share, fwd, bwd, opt, asm_s, rss_mb, ar_share, ar_per_update, upd_s, on_trained;
   for (int r = 0; r < f.runs; ++r) {
     // baseline: env + batched inference in this process, no transport
-    {
-      actor::WorkerConfig wc;
-      wc.num_envs = rc.server.num_envs_per_worker;
-      actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
-      std::vector<actor::FinishedEpisode> eps;
-      const auto t0 = std::chrono::steady_clock::now();
-      double el = 0.0;
-      int64_t steps = 0;
-      while (el < f.seconds) {
-        eps.clear();
-        steps += w.Step(eps);
-        el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      }
-      base.push_back(static_cast<double>(steps) / el);
-      spdlog::info("bench pipeline: run {}/{}, baseline: {:.0f} env steps/s", r + 1, f.runs, base.back());
-    }
+    base.push_back(WorkerAloneRate(rc, f.seconds));
+    spdlog::info("bench pipeline: run {}/{}, baseline: {:.0f} env steps/s", r + 1, f.runs, base.back());
     for (bool learning : {false, true}) {
       const fs::path dir = fs::temp_directory_path() / ("macmappo_pipeline_" + std::to_string(::getpid()));
       fs::remove_all(dir);

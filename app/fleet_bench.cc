@@ -43,23 +43,6 @@ struct FleetRow {
   double join_s = 0;                        // from the start until the whole fleet had joined
 };
 
-// One worker's env steps/s alone: env + batched inference in this process, no transport.
-double WorkerAloneRate(const RunConfig& rc, double seconds) {
-  actor::WorkerConfig wc;
-  wc.num_envs = rc.server.num_envs_per_worker;
-  actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
-  std::vector<actor::FinishedEpisode> eps;
-  const auto t0 = std::chrono::steady_clock::now();
-  double elapsed = 0.0;
-  int64_t steps = 0;
-  while (elapsed < seconds) {
-    eps.clear();
-    steps += w.Step(eps);
-    elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  return static_cast<double>(steps) / elapsed;
-}
-
 // A standalone learner (learning on, no --expected-workers pacing: the live fleet's) and `k`
 // worker processes that join as they come up; measured for `seconds` once all of them joined.
 FleetRow MeasureFleet(const RunConfig& rc, int k, double seconds) {
@@ -155,6 +138,22 @@ int RunFleetBench(const FleetFlags& f) {
 }
 
 }  // namespace
+
+double WorkerAloneRate(const RunConfig& rc, double seconds) {
+  actor::WorkerConfig wc;
+  wc.num_envs = rc.server.num_envs_per_worker;
+  actor::RolloutWorker w(rc.scenario, rc.params, rc.macro, wc, rc.learner.policy);
+  std::vector<actor::FinishedEpisode> eps;
+  const auto t0 = std::chrono::steady_clock::now();
+  double elapsed = 0.0;
+  int64_t steps = 0;
+  while (elapsed < seconds) {
+    eps.clear();
+    steps += w.Step(eps);
+    elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return static_cast<double>(steps) / elapsed;
+}
 
 void RegisterFleetBench(CLI::App* bench, int& exit_code) {
   auto ff = std::make_shared<FleetFlags>();

@@ -4,7 +4,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "app/run_config.h"
+
 namespace macmappo::app {
+
+// One worker's env steps/s alone over `seconds`: its envs and batched inference in this process,
+// no transport (the baseline of `bench pipeline` and `bench fleet`).
+double WorkerAloneRate(const RunConfig& rc, double seconds);
 
 // Adds `fleet` to the `bench` command `bench`; a run stores its exit code in `exit_code`.
 void RegisterFleetBench(CLI::App* bench, int& exit_code);

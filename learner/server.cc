@@ -59,6 +59,8 @@ struct WorkerAccount {
   // sent, what a cleanly stopped worker sent but never arrived was in messages the learner
   // could not decode or attribute: dropped invalid.
   void Settle() {
+    // what arrived was sent, though the last report (a heartbeat) may predate it
+    sent = std::max(sent, received_inc);
     const int64_t missing = std::max<int64_t>(0, sent - received_inc);
     if (said_goodbye) {
       dropped_invalid += missing;

@@ -56,12 +56,18 @@ void RolloutWorker::Decide(std::vector<macro::MacroEnv*>& envs, bool determinist
   }
 }
 
-int64_t RolloutWorker::Step(std::vector<FinishedEpisode>& out) {
+int64_t RolloutWorker::Step(std::vector<FinishedEpisode>& out, bool start_episodes) {
+  // the envs that step: all, or those inside an episode
   std::vector<macro::MacroEnv*> ptrs;
-  for (macro::MacroEnv& e : envs_) ptrs.push_back(&e);
+  std::vector<size_t> index;
+  for (size_t j = 0; j < envs_.size(); ++j) {
+    if (!start_episodes && envs_[j].env().steps() == 0) continue;
+    ptrs.push_back(&envs_[j]);
+    index.push_back(j);
+  }
   Decide(ptrs, false);
   int64_t steps = 0;
-  for (size_t j = 0; j < envs_.size(); ++j) {
+  for (const size_t j : index) {
     batch_.Clear();
     const macro::AdvanceResult r = envs_[j].Advance(batch_);
     steps += r.primitive_steps;
@@ -78,6 +84,13 @@ int64_t RolloutWorker::Step(std::vector<FinishedEpisode>& out) {
   }
   env_steps_ += steps;
   return steps;
+}
+
+bool RolloutWorker::EpisodesRunning() const {
+  for (const macro::MacroEnv& e : envs_) {
+    if (e.env().steps() > 0) return true;
+  }
+  return false;
 }
 
 void RolloutWorker::Evaluate(int episodes, uint64_t eval_seed, std::vector<FinishedEpisode>& out,

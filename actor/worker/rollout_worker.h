@@ -53,8 +53,12 @@ class RolloutWorker {
   void LoadWeights(const common::WeightsBlob& blob);
 
   // Steps every env once (one decision round and Advance each) and appends the episodes that
-  // finished to `out`. Returns the primitive steps taken.
-  int64_t Step(std::vector<FinishedEpisode>& out);
+  // finished to `out`. Returns the primitive steps taken. With `start_episodes` false, an env at
+  // the start of an episode is left as it is (no decision, no step): the running episodes finish
+  // and none begins (a paced worker at the end of its grant).
+  int64_t Step(std::vector<FinishedEpisode>& out, bool start_episodes = true);
+  // True when some env is inside an episode (past its first step).
+  bool EpisodesRunning() const;
 
   // Runs `episodes` evaluation episodes (deterministic: means / argmax, unless `deterministic`
   // is false) on a separate env seeded `eval_seed` (keep it disjoint from training seeds) and

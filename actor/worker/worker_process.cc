@@ -266,8 +266,12 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       spdlog::info("worker {}: registered again at version {}", wc.worker_id, worker.policy_version());
     }
 
-    // on-policy pacing: once it finished its grant, wait for the learner to grant more
-    if (paced && finished_steps - finished_at_registration >= granted) {
+    // on-policy pacing: once it finished its grant, the worker finishes the episodes it has
+    // running and starts none (an episode left half-done during a wait would carry the weights
+    // of its start, versions old, into the batch it finally lands in), then waits for the
+    // learner to grant more
+    const bool grant_used = paced && finished_steps - finished_at_registration >= granted;
+    if (grant_used && !worker.EpisodesRunning()) {
       if (!pausing) {
         pausing = true;
         paused_since = Clock::now();
@@ -285,10 +289,10 @@ int RunWorkerProcess(const WorkerProcessConfig& cfg, const std::atomic<bool>* st
       paused_s += std::chrono::duration<double>(Clock::now() - paused_since).count();
     }
 
-    // one decision round over every env
+    // one decision round over every env (past the grant: over the envs inside an episode)
     finished.clear();
     const auto ts = Clock::now();
-    worker.Step(finished);
+    worker.Step(finished, /*start_episodes=*/!grant_used);
     step_s += std::chrono::duration<double>(Clock::now() - ts).count();
     for (FinishedEpisode& f : finished) {
       if (pending.empty()) first_pending = Clock::now();

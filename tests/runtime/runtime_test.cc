@@ -377,9 +377,11 @@ TEST(RuntimeTest, AWorkerWhoseLearnerIsGoneRetriesThenExitsWithAClearMessage) {
 
 TEST(RuntimeTest, TrainRestartsAWorkerKilledMidRunAndFinishes) {
   const fs::path run = TempDir("kill_run");
-  // train runs with its output on a pipe; the test reacts to its progress lines
+  // train runs with its output on a pipe; the test reacts to its progress lines. Unpaced
+  // (pace=false), so the killed worker is always mid-episode: a paced one may be waiting for a
+  // grant with nothing running, and then nothing of it is incomplete.
   PipedChild train(kCli + " train --workers 2 --run-dir " + run.string() +
-                   " updates=30 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=0 env_steps=0");
+                   " updates=30 batch_size=1000 num_envs=4 ppo_epochs=2 eval_every_episodes=0 env_steps=0 pace=false");
   ASSERT_TRUE(train.ReadUntil("update 2 |")) << train.log();
   // SIGKILL the oldest worker process of this train
   ASSERT_TRUE(Sh("pkill -KILL -o -P " + std::to_string(train.pid()) + " macmappo")) << train.log();

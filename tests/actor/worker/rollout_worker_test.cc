@@ -39,5 +39,35 @@ TEST(RolloutWorkerTest, ADecisionCostIsPaidInTrainingEpisodesOnly) {
   }
 }
 
+// With macro-actions that end early (reaching a waypoint), envs leave lockstep and their
+// episodes end at different steps. A worker told to start no episodes (a paced worker at the end
+// of its grant) finishes each running one exactly once and begins none: every env ends at the
+// start of an episode, and stepping on takes no step.
+TEST(RolloutWorkerTest, WithoutStartingEpisodesTheRunningOnesFinishAndNoneBegins) {
+  const env::ScenarioParams params = env::ResolveScenarioParams("simple_spread", {});
+  macro::MacroConfig mc;
+  mc.max_macro_steps = 4;
+  mc.reach_tolerance = 0.3;
+  WorkerConfig wc;
+  wc.num_envs = 6;
+  wc.base_seed = 5;
+  RolloutWorker w("simple_spread", params, mc, wc, common::PolicyConfig{});
+  std::vector<FinishedEpisode> out;
+  // past the first episodes, until some envs are mid-episode at different steps
+  while (out.size() < 2 * static_cast<size_t>(wc.num_envs)) w.Step(out);
+  ASSERT_TRUE(w.EpisodesRunning());
+  const size_t before = out.size();
+  for (int round = 0; round < 200 && w.EpisodesRunning(); ++round) w.Step(out, /*start_episodes=*/false);
+  EXPECT_FALSE(w.EpisodesRunning());
+  // each env inside an episode finished it, once, at its full length
+  EXPECT_GT(out.size(), before);
+  EXPECT_LE(out.size() - before, static_cast<size_t>(wc.num_envs));
+  for (const FinishedEpisode& e : out) EXPECT_EQ(e.stats.length, params.max_cycles);
+  // and none began: every step taken belongs to a finished episode
+  EXPECT_EQ(w.env_steps(), static_cast<int64_t>(out.size()) * params.max_cycles);
+  EXPECT_EQ(w.Step(out, false), 0) << "no episode begins";
+  EXPECT_EQ(w.unfinished_transitions(), 0);
+}
+
 }  // namespace
 }  // namespace macmappo::actor
