@@ -44,6 +44,8 @@ fi
 mirror="${mirror:-http://deb.debian.org/debian}"
 
 root="${FRESH_ROOT:-$(mktemp -d /var/tmp/macmappo-fresh.XXXXXX)}"
+# a machine's / is world-readable (mktemp makes 0700: services' users, munge's, could not run)
+chmod 755 "$root"
 report="${root}.log"
 train_steps="${FRESH_TRAIN_STEPS:-20000}"
 : > "$report"
