@@ -134,6 +134,7 @@ TEST(CliFuzzTest, RandomBadFlagsExitNonZeroWithAMessageAndNeverCrash) {
        {"--scenario nope", "--mode nope", "--policy nope", "--episodes 0", "--controller nope"}},
       {"bench env", {"--json"}, {"--scenario nope", "--runs 0", "--runs abc"}},
       {"bench pipeline", {"--json"}, {"--workers 0", "--seconds 0", "--runs 0", "lr=-1", "scenario=nope"}},
+      {"bench fleet", {"--json"}, {"--workers 0", "--workers 257", "--seconds 0", "lr=-1", "scenario=nope"}},
       {"keygen", {"--force"}, {"--out /proc/nonexistent/dir/key", "--force --no-out"}},
       {"mpe-check", {}, {"/nonexistent.json", "--tolerance x"}},
       {"plot", {}, {"/nonexistent_run", "--metric"}},
