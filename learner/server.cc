@@ -278,8 +278,10 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
     transport.Publish("h", common::EncodeLearnerHeartbeat({learner_id, learner.counters().version, pacer.Grants()}));
     last_heartbeat = Clock::now();
   };
+  // paced runs only (a learner that discards what it receives paces nobody)
+  const bool pacing = sc.pace && sc.learning;
   const auto grant = [&] {
-    if (sc.pace && !draining && pacer.Grant(learner.pending_env_steps(), pace_target(), wave_env_steps(), Clock::now())) {
+    if (pacing && !draining && pacer.Grant(learner.pending_env_steps(), pace_target(), wave_env_steps(), Clock::now())) {
       publish_heartbeat();
     }
   };
@@ -316,7 +318,7 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
         r.num_envs = sc.num_envs_per_worker;
         r.base_seed = sc.base_seed + static_cast<uint64_t>(rank) * kRankSeedStride;
         r.learner_id = learner_id;
-        r.paced = sc.pace && sc.learning;
+        r.paced = pacing;
       }
       transport.Reply(common::EncodeConfigReply(r));
       return;
@@ -338,10 +340,8 @@ int RunLearnerServer(const common::TaskSpec& task, const LearnerConfig& config,
       make_weights();
       r.weights = current;
       r.registration = pacer.Register(req.hello->worker_id, a.last_seen);
-      if (sc.pace && sc.learning) {
-        pacer.Grant(learner.pending_env_steps(), pace_target(), wave_env_steps(), a.last_seen);
-        r.granted_env_steps = pacer.granted(req.hello->worker_id);
-      }
+      grant();
+      r.granted_env_steps = pacer.granted(req.hello->worker_id);
       spdlog::info("learner: worker {} joined (fleet: {} workers)", req.hello->worker_id, fleet_size());
     }
     transport.Reply(common::EncodeHelloReply(r));

@@ -54,7 +54,8 @@ TEST(RolloutWorkerTest, WithoutStartingEpisodesTheRunningOnesFinishAndNoneBegins
   RolloutWorker w("simple_spread", params, mc, wc, common::PolicyConfig{});
   std::vector<FinishedEpisode> out;
   // past the first episodes, until some envs are mid-episode at different steps
-  while (out.size() < 2 * static_cast<size_t>(wc.num_envs)) w.Step(out);
+  for (int round = 0; round < 1000 && out.size() < 2 * static_cast<size_t>(wc.num_envs); ++round) w.Step(out);
+  ASSERT_GE(out.size(), 2 * static_cast<size_t>(wc.num_envs));
   ASSERT_TRUE(w.EpisodesRunning());
   const size_t before = out.size();
   for (int round = 0; round < 200 && w.EpisodesRunning(); ++round) w.Step(out, /*start_episodes=*/false);
