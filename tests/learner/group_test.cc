@@ -223,9 +223,13 @@ TEST(LearnerGroupTest, AProcessWithoutTheGroupSecretIsRefusedAndTheGroupFormsWit
   const std::string secret = "a-shared-secret-of-the-group-0123";
   std::promise<std::string> address;
   auto got = address.get_future();
+  // rank 0 keeps the group (and the store it serves) until rank 1 has joined
+  std::promise<void> rank1_joined;
+  auto rank1_done = rank1_joined.get_future();
   auto rank0 = std::async(std::launch::async, [&] {
     LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 30.0, secret}, {{"scenario", "simple_spread"}},
                    [&](const std::string& a) { address.set_value(a); });
+    rank1_done.wait_for(kWait);
     return g.size();
   });
   ASSERT_EQ(got.wait_for(kWait), std::future_status::ready);
@@ -245,14 +249,18 @@ TEST(LearnerGroupTest, AProcessWithoutTheGroupSecretIsRefusedAndTheGroupFormsWit
   {
     LearnerGroup g({a, 2, 1, 30.0, secret}, {{"scenario", "simple_spread"}});
     EXPECT_EQ(g.rank(), 1);
+    rank1_joined.set_value();
     ASSERT_EQ(rank0.wait_for(kWait), std::future_status::ready);
     EXPECT_EQ(rank0.get(), 2) << "the group formed";
   }
   // the other way round: rank 0 without a secret cannot prove one, and rank 1 with one refuses it
   std::promise<std::string> open_address;
   auto open_got = open_address.get_future();
+  std::promise<void> open1_tried;
+  auto open1_done = open1_tried.get_future();
   auto open0 = std::async(std::launch::async, [&] {
     LearnerGroup g({"tcp://127.0.0.1:0", 2, 0, 5.0, ""}, {}, [&](const std::string& x) { open_address.set_value(x); });
+    open1_done.wait_for(kWait);  // the store stays up until rank 1 has read its verdict
   });
   ASSERT_EQ(open_got.wait_for(kWait), std::future_status::ready);
   try {
@@ -261,6 +269,7 @@ TEST(LearnerGroupTest, AProcessWithoutTheGroupSecretIsRefusedAndTheGroupFormsWit
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("did not prove the group secret"), std::string::npos) << e.what();
   }
+  open1_tried.set_value();
   ASSERT_EQ(open0.wait_for(kWait), std::future_status::ready);
 }
 
