@@ -13,15 +13,19 @@ target_link_libraries(macmappo_learner_core PUBLIC macmappo::common)
 
 # macmappo::learner — the PPO update, checkpoints (LibTorch).
 macmappo_add_library(learner
+  batch_agreement.cc
   checkpoint.cc
   event_writer.cc
   flat_adam.cc
   group.cc
   group_auth.cc
   learner.cc
+  minibatch_steps.cc
   ppo_loss.cc
   run_record.cc
   server.cc
+  update_batch.cc
+  update_statistics.cc
 )
 # libsodium: the learner group's HMAC-SHA256 proofs of its shared secret (group_auth.cc)
 find_package(PkgConfig REQUIRED)

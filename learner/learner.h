@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -21,7 +22,13 @@
 
 namespace macmappo::learner {
 
+class BatchAgreement;
+class FlatAdam;
 class LearnerGroup;
+struct BatchFigures;
+struct EpochKl;
+struct Permutations;
+struct UpdateBatch;
 
 // Diagnostics of one update.
 struct UpdateStats {
@@ -170,7 +177,25 @@ class Learner {
   std::unique_ptr<learner::PolicyBank> policy_;
   std::unique_ptr<Impl> impl_;
   LearnerGroup* group_ = nullptr;
+  // One update, as its steps (learner.cc): the schedules, the batch, the group's agreement, the
+  // multiplier, the actors' inputs, the PPO epochs, the batch consumed.
   UpdateStats UpdateStep(UpdateRecord* record);
+  // Sets the optimizers' rates after lr_schedule; writes the rates into `st` and returns the
+  // entropy weight after entropy_schedule.
+  double ApplySchedules(UpdateStats& st);
+  // A group's agreement on the batch (nothing for a single learner).
+  std::optional<BatchAgreement> AgreeOnBatch(const BatchFigures& figures, const UpdateBatch& batch,
+                                             const Permutations& perms, UpdateStats& st);
+  // The batch's figures into `st`: this learner's, or the group's `agreement`'s counts and cost.
+  void WriteBatchFigures(const BatchFigures& figures, const BatchAgreement* agreement, const UpdateBatch& batch,
+                         UpdateStats& st) const;
+  // The PID Lagrange multiplier's step on the measured episode cost (with cost_limit).
+  void UpdateMultiplier(double episode_cost);
+  // True when an epoch's mean KL (a group's: every rank's) exceeds target_kl.
+  bool MovedTooFar(const EpochKl& kl, UpdateStats& st);
+  std::vector<FlatAdam*> ActorOptimizers() const;
+  // Counts the batch (a group's: every rank's), bumps the version and drops the pending episodes.
+  void ConsumeBatch(UpdateStats& st);
   std::vector<ValueNorm> value_norms_;  // one per critic
   std::vector<ValueNorm> cost_value_norms_;  // one per cost critic (cost_limit set)
   double lagrange_ = 0.0;           // the multiplier the next update uses

@@ -45,6 +45,9 @@ macmappo_add_test(learner_test
     learner/learner_wiring_test.cc
     learner/learning_test.cc
     learner/run_record_test.cc
+    learner/batch_agreement_test.cc
+    learner/update_batch_test.cc
+    learner/update_statistics_test.cc
   LIBS macmappo::learner macmappo::actor_worker nlohmann_json::nlohmann_json
   LABELS torch)
 
