@@ -15,6 +15,7 @@ target_link_libraries(macmappo_learner_core PUBLIC macmappo::common)
 macmappo_add_library(learner
   batch_agreement.cc
   checkpoint.cc
+  episode_figures.cc
   event_writer.cc
   flat_adam.cc
   group.cc
@@ -22,6 +23,7 @@ macmappo_add_library(learner
   learner.cc
   minibatch_steps.cc
   ppo_loss.cc
+  progress.cc
   run_record.cc
   server.cc
   update_batch.cc

@@ -46,6 +46,8 @@ macmappo_add_test(learner_test
     learner/learning_test.cc
     learner/run_record_test.cc
     learner/batch_agreement_test.cc
+    learner/episode_figures_test.cc
+    learner/progress_test.cc
     learner/update_batch_test.cc
     learner/update_statistics_test.cc
   LIBS macmappo::learner macmappo::actor_worker nlohmann_json::nlohmann_json
