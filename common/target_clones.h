@@ -9,3 +9,6 @@
 #else
 #define MACMAPPO_TARGET_CLONES(...) __attribute__((target_clones(__VA_ARGS__)))
 #endif
+
+// Always inlined: the small helpers of the kernels above (each clone inlines its own copy).
+#define MACMAPPO_INLINE inline __attribute__((always_inline))

@@ -1,198 +1,20 @@
+// The autograd ops of act_norm.h: ActLayerNorm over the row kernels (norm_rows.h), the dense
+// layers and the whole MLP over row blocks (dense_blocks.h's kernels, then the row kernels while
+// the block is in L1).
 #include "learner/nets/act_norm.h"
 
 #include <ATen/record_function.h>
-#include <libxsmm.h>
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "learner/nets/tanh_rows.h"
-#include "common/target_clones.h"
+#include "learner/nets/dense_blocks.h"
+#include "learner/nets/norm_rows.h"
 
 namespace macmappo::learner {
 namespace {
-
-constexpr float kEps = 1e-5f;  // torch::nn::LayerNorm's default
-
-// The row kernels are plain loops over a row that GCC vectorizes (`omp simd`: the row sums as
-// vector reductions, the selects as blends; compiled with -fopenmp-simd), built for AVX-512
-// (x86-64-v4), AVX2 (x86-64-v3) and plain x86-64, chosen at load time by the CPU.
-#define MACMAPPO_INLINE inline __attribute__((always_inline))
-
-// Row sums as trees over 16 lanes: GCC ends an `omp simd` reduction with the lanes added one
-// after another (16 dependent adds, the row's critical path: measured 60% of the forward rows'
-// time); here each 16-wide chunk adds into one vector and its halves are added pairwise.
-typedef float V16 __attribute__((vector_size(64)));
-typedef float V8 __attribute__((vector_size(32)));
-typedef float V4 __attribute__((vector_size(16)));
-
-MACMAPPO_INLINE V16 Load16(const float* p) {
-  V16 v;
-  __builtin_memcpy(&v, p, sizeof(v));
-  return v;
-}
-
-MACMAPPO_INLINE float Reduce16(V16 v) {
-  const V8 a = __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
-               __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
-  const V4 b = __builtin_shufflevector(a, a, 0, 1, 2, 3) + __builtin_shufflevector(a, a, 4, 5, 6, 7);
-  return (b[0] + b[2]) + (b[1] + b[3]);
-}
-
-// sum of x - shift and of (x - shift)^2 over a row of h
-MACMAPPO_INLINE void ShiftedSums(const float* __restrict x, int64_t h, float shift, float* sum, float* squares) {
-  V16 s = {}, q = {};
-  int64_t j = 0;
-  for (; j + 16 <= h; j += 16) {
-    const V16 d = Load16(x + j) - shift;
-    s += d;
-    q += d * d;
-  }
-  float st = 0.0f, qt = 0.0f;
-  for (; j < h; ++j) {
-    const float d = x[j] - shift;
-    st += d;
-    qt += d * d;
-  }
-  *sum = Reduce16(s) + st;
-  *squares = Reduce16(q) + qt;
-}
-
-// act(z) into a over n values (tanh: tanh_rows.cc)
-template <NormAct kAct>
-MACMAPPO_INLINE void Activate(const float* __restrict z, float* __restrict a, int64_t n) {
-  if constexpr (kAct == NormAct::kTanh) {
-    TanhValues(z, a, n);
-  } else {
-#pragma omp simd
-    for (int64_t j = 0; j < n; ++j) a[j] = kAct == NormAct::kRelu ? (z[j] > 0.0f ? z[j] : 0.0f) : z[j];
-  }
-}
-
-constexpr int64_t kChunk = 64;  // rows whose statistics are taken together
-
-// y = LN(act(z)) * w[g] + b[g] row by row (row r in group r / per_group); keeps act(z) in `a`
-// and each row's mean and 1 / std for the backward pass. The mean and variance in one pass,
-// shifted by the row's first value (no cancellation where the mean is far from 0). In chunks of
-// rows, in three phases: every row's activation and sums (rows independent, so the CPU overlaps
-// one row's sums with the next row's activation), the statistics of all rows at once (vector
-// sqrt and division), then every row's normalization.
-template <NormAct kAct>
-MACMAPPO_INLINE void ForwardRowsOf(const float* __restrict z, const float* __restrict w, const float* __restrict b,
-                                   int64_t rows, int64_t per_group, int64_t h, float* __restrict y,
-                                   float* __restrict a, float* __restrict mean_out, float* __restrict rstd_out) {
-  const float inv_h = 1.0f / static_cast<float>(h);
-  float shift[kChunk], sum[kChunk], squares[kChunk];
-  for (int64_t r0 = 0; r0 < rows; r0 += kChunk) {
-    const int64_t n = std::min(kChunk, rows - r0);
-    Activate<kAct>(z + r0 * h, a + r0 * h, n * h);
-    for (int64_t k = 0; k < n; ++k) {
-      const int64_t o = (r0 + k) * h;
-      shift[k] = a[o];
-      ShiftedSums(a + o, h, shift[k], &sum[k], &squares[k]);
-    }
-    float* mu = mean_out + r0;
-    float* rs = rstd_out + r0;
-#pragma omp simd
-    for (int64_t k = 0; k < n; ++k) {
-      const float d = sum[k] * inv_h;
-      const float var = std::max(0.0f, squares[k] * inv_h - d * d);
-      mu[k] = shift[k] + d;
-      rs[k] = 1.0f / std::sqrt(var + kEps);
-    }
-    for (int64_t k = 0; k < n; ++k) {
-      const int64_t r = r0 + k, o = r * h;
-      const float *wg = w + (r / per_group) * h, *bg = b + (r / per_group) * h, *ar = a + o;
-      const float m = mu[k], sd = rs[k];
-      float* yr = y + o;
-#pragma omp simd
-      for (int64_t j = 0; j < h; ++j) yr[j] = (ar[j] - m) * sd * wg[j] + bg[j];
-    }
-  }
-}
-
-MACMAPPO_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
-void ForwardRows(const float* __restrict z, const float* __restrict w, const float* __restrict b, int64_t rows,
-                 int64_t per_group, int64_t h, NormAct act, float* __restrict y, float* __restrict a,
-                 float* __restrict mean_out, float* __restrict rstd_out) {
-  switch (act) {
-    case NormAct::kTanh: ForwardRowsOf<NormAct::kTanh>(z, w, b, rows, per_group, h, y, a, mean_out, rstd_out); break;
-    case NormAct::kRelu: ForwardRowsOf<NormAct::kRelu>(z, w, b, rows, per_group, h, y, a, mean_out, rstd_out); break;
-    case NormAct::kNone: ForwardRowsOf<NormAct::kNone>(z, w, b, rows, per_group, h, y, a, mean_out, rstd_out); break;
-  }
-}
-
-MACMAPPO_INLINE void Store16(float* p, V16 v) { __builtin_memcpy(p, &v, sizeof(v)); }
-
-// The gradients of z, w and b from gy, row by row (gw and gb accumulate over each group's rows).
-// In chunks of rows: every row's first pass (the affine's gradients and the two sums the
-// normalization's gradient needs; rows independent but for gw and gb), then every row's second.
-template <NormAct kAct>
-MACMAPPO_INLINE void BackwardRowsOf(const float* __restrict gy, const float* __restrict a,
-                                    const float* __restrict mean, const float* __restrict rstd,
-                                    const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
-                                    float* __restrict gz, float* __restrict gw, float* __restrict gb) {
-  const float inv_h = 1.0f / static_cast<float>(h);
-  float m1[kChunk], m2[kChunk];
-  for (int64_t r0 = 0; r0 < rows; r0 += kChunk) {
-    const int64_t n = std::min(kChunk, rows - r0);
-    for (int64_t k = 0; k < n; ++k) {
-      const int64_t r = r0 + k, o = r * h, go = (r / per_group) * h;
-      const float mu = mean[r], rs = rstd[r];
-      const float *gr = gy + o, *ar = a + o, *wg = w + go;
-      float *gwg = gw + go, *gbg = gb + go;
-      // xhat = (a - mean) rs; the gradient of xhat is gx = gy w: its mean, and its mean times xhat
-      V16 s1 = {}, s2 = {};
-      int64_t j = 0;
-      for (; j + 16 <= h; j += 16) {
-        const V16 g = Load16(gr + j), xh = (Load16(ar + j) - mu) * rs, gx = g * Load16(wg + j);
-        Store16(gwg + j, Load16(gwg + j) + g * xh);
-        Store16(gbg + j, Load16(gbg + j) + g);
-        s1 += gx;
-        s2 += gx * xh;
-      }
-      float t1 = 0.0f, t2 = 0.0f;
-      for (; j < h; ++j) {
-        const float xh = (ar[j] - mu) * rs, gx = gr[j] * wg[j];
-        gwg[j] += gr[j] * xh;
-        gbg[j] += gr[j];
-        t1 += gx;
-        t2 += gx * xh;
-      }
-      m1[k] = (Reduce16(s1) + t1) * inv_h;
-      m2[k] = (Reduce16(s2) + t2) * inv_h;
-    }
-    for (int64_t k = 0; k < n; ++k) {
-      const int64_t r = r0 + k, o = r * h;
-      const float mu = mean[r], rs = rstd[r], c1 = m1[k], c2 = m2[k];
-      const float *gr = gy + o, *ar = a + o, *wg = w + (r / per_group) * h;
-      float* gzr = gz + o;
-#pragma omp simd
-      for (int64_t j = 0; j < h; ++j) {
-        const float xh = (ar[j] - mu) * rs;
-        const float d = (gr[j] * wg[j] - c1 - xh * c2) * rs;
-        gzr[j] = kAct == NormAct::kTanh ? d * (1.0f - ar[j] * ar[j]) : kAct == NormAct::kRelu ? (ar[j] > 0.0f ? d : 0.0f) : d;
-      }
-    }
-  }
-}
-
-MACMAPPO_TARGET_CLONES("arch=x86-64-v4", "arch=x86-64-v3", "default")
-void BackwardRows(const float* __restrict gy, const float* __restrict a, const float* __restrict mean,
-                  const float* __restrict rstd, const float* __restrict w, int64_t rows, int64_t per_group, int64_t h,
-                  NormAct act, float* __restrict gz, float* __restrict gw, float* __restrict gb) {
-  switch (act) {
-    case NormAct::kTanh: BackwardRowsOf<NormAct::kTanh>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
-    case NormAct::kRelu: BackwardRowsOf<NormAct::kRelu>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
-    case NormAct::kNone: BackwardRowsOf<NormAct::kNone>(gy, a, mean, rstd, w, rows, per_group, h, gz, gw, gb); break;
-  }
-}
 
 class ActLayerNormFn : public torch::autograd::Function<ActLayerNormFn> {
  public:
@@ -233,61 +55,6 @@ class ActLayerNormFn : public torch::autograd::Function<ActLayerNormFn> {
 };
 
 // ---- Linear, then activation + LayerNorm, in cache-sized row blocks (DenseActLayerNorm) ----
-
-constexpr int64_t kBlock = 64;  // rows per block: the block's z and gradient (64 x 64 floats) stay in L1
-
-// libxsmm's JIT kernels (column-major C = A B, alpha 1) for one layer's three products on a block
-// of n rows; any of them null where libxsmm cannot generate code for this CPU.
-struct BlockKernels {
-  libxsmm_smmfunction z = nullptr;   // z^T [O x n] = W^T-stored [O x K] . x^T [K x n]
-  libxsmm_smmfunction gx = nullptr;  // gx^T [K x n] = W-stored [K x O] . gz^T [O x n]
-  libxsmm_smmfunction gw = nullptr;  // gWt [O x K] += gz^T [O x n] . (x^T [K x n])^T
-};
-
-void InitXsmm() {
-  static std::once_flag once;
-  std::call_once(once, [] { libxsmm_init(); });
-}
-
-BlockKernels KernelsFor(int64_t o, int64_t k, int64_t n) {
-  InitXsmm();
-  BlockKernels ks;
-  const float one = 1.0f, zero = 0.0f;
-  const int plain = LIBXSMM_GEMM_FLAG_NONE, trans_b = LIBXSMM_GEMM_FLAG_TRANS_B;
-  const libxsmm_blasint O = o, K = k, N = n;
-  ks.z = libxsmm_smmdispatch(O, N, K, &O, &K, &O, &one, &zero, &plain, nullptr);
-  ks.gx = libxsmm_smmdispatch(K, N, O, &K, &O, &K, &one, &zero, &plain, nullptr);
-  ks.gw = libxsmm_smmdispatch(O, K, N, &O, &K, &O, &one, &one, &trans_b, nullptr);
-  return ks;
-}
-
-// libxsmm's kernels leave the upper halves of the vector registers dirty (no vzeroupper): the
-// SSE code after them (this file's plain loops, libm) would then pay the AVX-SSE transition on
-// every instruction, 10x slower (measured: the actor's loss after a head's kernel). Cleared after
-// each kernel where the CPU has AVX.
-__attribute__((target("avx"))) void ZeroUpperAvx() { __builtin_ia32_vzeroupper(); }
-const bool kHasAvx = __builtin_cpu_supports("avx");
-inline void ZeroUpper() {
-  if (kHasAvx) ZeroUpperAvx();
-}
-
-// `bench update`'s split of the dense ops: when on, each product and each row loop is clocked
-std::atomic<bool> g_time_blocks{false};
-std::atomic<double> g_matmul_s{0.0}, g_rows_s{0.0};
-
-template <typename F>
-MACMAPPO_INLINE void Clocked(std::atomic<double>& total, F&& f) {
-  if (!g_time_blocks.load(std::memory_order_relaxed)) {
-    f();
-    return;
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  f();
-  total.fetch_add(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-                  std::memory_order_relaxed);
-}
-
-bool Complete(const BlockKernels& k) { return k.z != nullptr && k.gx != nullptr && k.gw != nullptr; }
 
 // The layer's shapes: x [G, R, K] (or [R, K] with G = 1), weight [G, O, K], bias, w, b [G, O].
 struct DenseShape {
@@ -412,54 +179,7 @@ class DenseFn : public torch::autograd::Function<DenseFn<kNorm>> {
   }
 };
 
-std::atomic<bool> g_block_kernels{true};
-
-// Whether libxsmm has the block kernels for this layer (and there are rows to compute).
-bool BlockKernelsFor(const torch::Tensor& x, const torch::Tensor& weight) {
-  const int64_t rows = x.size(-2), o = weight.size(-2), k = weight.size(-1);
-  return g_block_kernels.load(std::memory_order_relaxed) && rows > 0 && Complete(KernelsFor(o, k, kBlock)) && (rows % kBlock == 0 || Complete(KernelsFor(o, k, rows % kBlock)));
-}
-
-// The shapes DenseActLayerNorm and DenseLinear take; throws naming them.
-void CheckDenseShapes(const char* op, const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
-                      const std::vector<torch::Tensor>& affine) {
-  const bool grouped = weight.dim() == 3;
-  bool fits = x.scalar_type() == torch::kFloat32 && weight.scalar_type() == torch::kFloat32 &&
-              bias.scalar_type() == torch::kFloat32 && (weight.dim() == 2 || grouped) && x.dim() == weight.dim() &&
-              (!grouped || x.size(0) == weight.size(0)) && x.size(-1) == weight.size(-1) &&
-              bias.sizes() == weight.sizes().slice(0, weight.dim() - 1) && x.device().is_cpu();
-  std::string names;
-  for (const torch::Tensor& t : affine) {
-    fits = fits && t.sizes() == bias.sizes() && t.scalar_type() == torch::kFloat32;
-    names += ", " + c10::str(t.sizes());
-  }
-  if (!fits) {
-    throw std::invalid_argument(std::string(op) + ": x " + c10::str(x.sizes()) + " with weight " +
-                                c10::str(weight.sizes()) + ", bias " + c10::str(bias.sizes()) + names +
-                                " (float32 on the CPU; x [R, K] with weight [O, K], or x [G, R, K] with weight "
-                                "[G, O, K]; bias" + (affine.empty() ? "" : ", w, b") + " [O] or [G, O])");
-  }
-}
-
 // ---- A whole MLP (input LayerNorm, dense layers, head) through the row blocks (MlpBlocks) ----
-
-// add bias[j] to every row of a block
-MACMAPPO_INLINE void AddBias(float* __restrict z, const float* __restrict bias, int64_t n, int64_t o) {
-  for (int64_t r = 0; r < n; ++r) {
-    float* zr = z + r * o;
-#pragma omp simd
-    for (int64_t j = 0; j < o; ++j) zr[j] += bias[j];
-  }
-}
-
-// gbias[j] += the column sums of a block
-MACMAPPO_INLINE void AddColumnSums(const float* __restrict g, float* __restrict gbias, int64_t n, int64_t o) {
-  for (int64_t r = 0; r < n; ++r) {
-    const float* gr = g + r * o;
-#pragma omp simd
-    for (int64_t j = 0; j < o; ++j) gbias[j] += gr[j];
-  }
-}
 
 // The MLP's layout in the parameter list: [feature w, feature b]? then per layer
 // [weight, bias, w, b], then [head weight, head bias]; all [..] or all [G, ..].
@@ -696,14 +416,8 @@ torch::Tensor DenseActLayerNorm(const torch::Tensor& x, const torch::Tensor& wei
   return DenseFn<true>::apply(x, weight, bias, w, b, static_cast<int64_t>(act));
 }
 
-void TimeBlocks(bool on) { g_time_blocks.store(on, std::memory_order_relaxed); }
 
-BlockTimes TakeBlockTimes() {
-  return {g_matmul_s.exchange(0.0, std::memory_order_relaxed),
-          g_rows_s.exchange(0.0, std::memory_order_relaxed)};
-}
 
-void UseBlockKernels(bool on) { g_block_kernels.store(on, std::memory_order_relaxed); }
 
 torch::Tensor DenseLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
   CheckDenseShapes("DenseLinear", x, weight, bias, {});
