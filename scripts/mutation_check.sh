@@ -1,25 +1,25 @@
 #!/usr/bin/env bash
 # Checks that the learner wiring tests catch the mistakes they name: applies each mutation to
-# learner/learner.cc in turn, rebuilds learner_test, runs the wiring and GAE tests and expects a
+# learner/update_batch.cc (the batch assembly: GAE, critic inputs, values, advantages) in turn, rebuilds learner_test, runs the wiring and GAE tests and expects a
 # failure; restores the file after each (and on exit). A mutation whose pattern no longer matches
 # (the code moved) fails the check, so it cannot silently stop checking; .ci/run runs it. Needs a
 # configured build/ (scripts/build.sh).
 #   bash scripts/mutation_check.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-src=learner/learner.cc
+src=learner/update_batch.cc
 backup="$(mktemp)"
 cp "$src" "$backup"
 restore() { cp "$backup" "$src"; touch "$src"; }
 trap restore EXIT
 
-# name | sed expression on learner.cc
+# name | sed expression on update_batch.cc
 MUTATIONS=(
   "constant gamma instead of gamma^tau|s/GaeStep{get(t), t.gamma_pow,/GaeStep{get(t), 0.99,/"
   "V(s') from the transition's own state|s/const std::vector<float>\& s = next ? t->next_state : t->state;/const std::vector<float>\& s = next ? t->state : t->state;/"
   "no ValueNorm de-normalization|s/use_valuenorm ? norm.Denormalize(\([ab]\)) : [ab];/(use_valuenorm \&\& false) ? norm.Denormalize(\1) : \1;/"
   "truncation treated as termination|s/GaeStep{get(t), t.gamma_pow, t.terminated, t.truncated,/GaeStep{get(t), t.gamma_pow, t.terminated || t.truncated, t.truncated,/"
-  "the combined advantage standardized again|s/at = (at - lagrange_ \* ct) \/ (1.0 + lagrange_);/at = standardize((at - lagrange_ * ct) \/ (1.0 + lagrange_), 0);/"
+  "the combined advantage standardized again|s/adv = (adv - lagrange \* standardized(1)) \/ (1.0 + lagrange);/adv = Standardize((adv - lagrange * standardized(1)) \/ (1.0 + lagrange), nullptr);/"
 )
 caught=0
 for m in "${MUTATIONS[@]}"; do
