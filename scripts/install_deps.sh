@@ -34,7 +34,7 @@ PACKAGES=(
   chromium
   # a one-node Slurm for the batch script's tests (tests/slurm; root only)
   slurmctld slurmd slurm-client munge
-  # experiment reports (scripts/results_report.py), the soak check, the compose test's YAML
+  # experiment reports (scripts/repro/results_report.py), the soak check, the compose test's YAML
   python3 python3-yaml
   # the Python module's dependency and its tests (tests/python)
   python3-numpy python3-pytest

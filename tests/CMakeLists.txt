@@ -24,7 +24,7 @@ macmappo_add_test(actor_macro_test
     actor/macro/controller_test.cc
     actor/macro/macro_env_test.cc
     actor/worker/rollout_worker_test.cc
-  LIBS macmappo::actor_macro macmappo::actor_worker)
+  LIBS macmappo::actor_macro macmappo::actor_worker nlohmann_json::nlohmann_json)
 
 macmappo_add_test(learner_core_test
   SOURCES

@@ -2,11 +2,13 @@
 #include "actor/macro/macro_env.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <random>
@@ -1079,7 +1081,11 @@ double PlannerTeamReturn(const MacroConfig& config, int episodes) {
 }
 
 TEST(MacroEnvTest, AScriptedPlannerThroughMacroActionsNearlyReachesTheOracle) {
-  const double random = -52.39, oracle = -13.23;  // the anchors (upstream Python MPE)
+  // the upstream anchors (Python MPE), from their one copy
+  std::ifstream in(std::string(MACMAPPO_TEST_DATA_DIR) + "/../../docs/data/upstream_anchors.json");
+  ASSERT_TRUE(in) << "docs/data/upstream_anchors.json";
+  const nlohmann::json spread = nlohmann::json::parse(in).at("simple_spread");
+  const double random = spread.at("random").get<double>(), oracle = spread.at("oracle").get<double>();
   for (const char* controller : {"axis_alternating", "pd_continuous", "min_time"}) {
     for (const char* mapping : {"absolute", "relative", "relative_quadratic"}) {
       for (const char* steps : {"5", "10"}) {

@@ -6,9 +6,9 @@
 # 2,000) from seed 12345. A method's normalized score on a task is (R - random) / (scripted -
 # random), R being the task's metric (simple_spread: the team return; else the mean return over
 # agents).
-#   bash scripts/anchors.sh [--episodes N] [--out FILE]
+#   bash scripts/repro/anchors.sh [--episodes N] [--out FILE]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 episodes=2000
 out=docs/data/anchors.json
 while [ $# -gt 0 ]; do
@@ -43,26 +43,4 @@ for t in "${TASKS[@]}"; do
   rows+=("$name|$scenario|$extra|$keys|$random|$scripted")
 done
 mkdir -p "$(dirname "$out")"
-printf '%s\n' "${rows[@]}" | python3 -c '
-import json, re, sys
-def parse(line):
-    m = re.match(r"mean over (\d+) episodes: return (\S+) \(mean over agents\), team return (\S+), collisions (\S+), macro-actions (\S+)", line)
-    if not m:
-        sys.exit("anchors: no mean line in: " + line)
-    return {"episodes": int(m.group(1)), "return": float(m.group(2)), "team_return": float(m.group(3)),
-            "collisions": float(m.group(4)), "macro_actions": float(m.group(5))}
-tasks = {}
-for row in sys.stdin.read().splitlines():
-    name, scenario, extra, keys, random, scripted = row.split("|")
-    r, s = parse(random), parse(scripted)
-    metric = "team_return" if scenario == "simple_spread" else "return"
-    tasks[name] = {"scenario": scenario, "overrides": extra.strip(), "metric": metric,
-                   "random": r[metric], "scripted": s[metric], "random_policy": r, "scripted_policy": s,
-                   "scripted_macro_keys": keys.strip(),
-                   "random_command": "macmappo rollout --scenario %s --mode primitive --policy random --episodes %d --seed 12345 %s" % (scenario, r["episodes"], extra),
-                   "scripted_command": "macmappo rollout --scenario %s --mode macro --policy scripted --episodes %d --seed 12345 %s %s" % (scenario, s["episodes"], keys.strip(), extra)}
-json.dump(tasks, open(sys.argv[1], "w"), indent=1)
-open(sys.argv[1], "a").write("\n")
-for n, t in tasks.items():
-    print("%-18s random %9.3f  scripted %9.3f  (%s)" % (n, t["random"], t["scripted"], t["metric"]))
-' "$out"
+printf '%s\n' "${rows[@]}" | python3 scripts/repro/summarize.py anchors "$out"

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Reruns the experiments behind docs/results.md and regenerates its tables and plots.
-#   bash scripts/experiments.sh [--seeds N] [--only NAME[,NAME...]] [--runs DIR] [--report-only]
+#   bash scripts/repro/experiments.sh [--seeds N] [--only NAME[,NAME...]] [--runs DIR] [--report-only]
 #                               [--reuse-old] [--history] [--workers W] [--scale F]
-#   bash scripts/experiments.sh --long-horizon [--runs DIR] ...   (issue 22's long-horizon tasks)
+#   bash scripts/repro/experiments.sh --long-horizon [--runs DIR] ...   (the long-horizon tasks)
 # Each experiment is a config x budget; each seed trains with `macmappo train` into
 # DIR/NAME/seed_S (skipped when that run already finished: rerunning resumes the sweep), then
 # `macmappo eval --episodes 100` (deterministic) writes DIR/NAME/seed_S/eval.json. A finished
@@ -13,10 +13,10 @@
 # --scale F multiplies every budget (e.g. 0.1 for a quick look; the report states the budgets).
 # --long-horizon runs the long-horizon experiments instead (LONG_HORIZON below; default runs dir
 # runs/long_horizon) and rebuilds only their report: docs/results_long_horizon.md and
-# docs/data/long_horizon_runs.json (scripts/long_horizon_report.py).
+# docs/data/long_horizon_runs.json (scripts/repro/long_horizon_report.py).
 # An experiment's optional fifth field caps its seeds: the sweep variants run seed 1 only.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 seeds=3
 only=""
 runs=runs/experiments
@@ -59,7 +59,7 @@ EXPERIMENTS=(
   "speaker_listener_macro|configs/simple_speaker_listener_macro.conf|2000000|"
   "speaker_listener_primitive|configs/simple_speaker_listener_primitive.conf|2000000|"
   # PPO-Lagrangian on simple_spread macro: the target limit, and the limit with headroom and
-  # the PID multiplier (session 10)
+  # the PID multiplier 
   "spread_macro_cost0.5|configs/simple_spread_macro.conf|2000000|cost_limit=0.5"
   "spread_macro_cost0.4_pid|configs/simple_spread_macro.conf|2000000|cost_limit=0.4 lagrange_kp=1 lagrange_kd=1"
   "push_macro|configs/simple_push_macro.conf|2000000|"
@@ -69,7 +69,7 @@ EXPERIMENTS=(
   "tag_macro|configs/simple_tag_macro.conf|2000000|"
   "tag_primitive|configs/simple_tag_primitive.conf|2000000|"
 )
-# Variants of earlier sessions (CHANGELOG.md tells what each showed): run only with
+# Earlier variants (CHANGELOG.md tells what each showed): run only with
 # --history; their rows then join the report.
 HISTORY=(
   # PPO-Lagrangian on simple_spread macro: the target limit, and with a stronger avoidance push
@@ -77,23 +77,23 @@ HISTORY=(
   # ... and the reward / cost trade-off over limits
   "spread_macro_cost0.25|configs/simple_spread_macro.conf|2000000|cost_limit=0.25"
   "spread_macro_cost1|configs/simple_spread_macro.conf|2000000|cost_limit=1"
-  # simple_reference macro with macro-actions of at most 10 steps and the PD gain 1 (sessions 3-8)
+  # simple_reference macro with macro-actions of at most 10 steps and the PD gain 1 
   "reference_macro_m10kd1|configs/simple_reference_macro.conf|2000000|max_macro_steps=10 pd_kd=1 comm_head=gaussian log_std_init=0"
-  # simple_spread macro with the PD controller's default derivative gain 1 (sessions 7-8, before
-  # the shipped pd_kd=0.25)
+  # simple_spread macro with the PD controller's default derivative gain 1 (before the
+  # shipped pd_kd=0.25)
   "spread_macro_kd1|configs/simple_spread_macro.conf|2000000|pd_kd=1"
   "spread_macro_kd1_eval1000|configs/simple_spread_macro.conf|2000000|pd_kd=1 eval_every_episodes=1000 eval_episodes=100"
   "spread_macro_kd1_cost0.5|configs/simple_spread_macro.conf|2000000|pd_kd=1 cost_limit=0.5"
   "spread_macro_kd1_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|pd_kd=1 avoid_gain=4 cost_limit=0.5"
   # (the shipped spread configs with the finer evaluation grid are the default spread_macro /
-  # spread_primitive now; session 9 kept them as spread_*_eval1000)
-  # simple_spread with the constant batches of session 6 (macro 9600 env steps per update,
+  # spread_primitive now; these keep the earlier default grid as spread_*_eval1000)
+  # simple_spread with the earlier constant batches (macro 9600 env steps per update,
   # primitive the reference's 3200), before the growing macro batch and the primitive 1600
   "spread_macro_b9600|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 pd_kd=1"
   "spread_primitive_b3200|configs/simple_spread_primitive.conf|2000000|batch_size=3200"
   "spread_macro_b9600_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 cost_limit=0.5 pd_kd=1"
   "spread_macro_b9600_gain4_cost0.5|configs/simple_spread_macro.conf|2000000|batch_size=9600 batch_size_end=0 avoid_gain=4 cost_limit=0.5 pd_kd=1"
-  # the configs of sessions 2-5, with the reference MAPPO's discount 0.99
+  # the first configs, with the reference MAPPO's discount 0.99
   "reference_macro_g0.99|configs/simple_reference_macro.conf|2000000|gamma=0.99 max_macro_steps=10 pd_kd=1 comm_head=gaussian log_std_init=0"
   "reference_primitive_g0.99|configs/simple_reference_primitive.conf|2000000|gamma=0.99 hidden=64"
   "speaker_listener_macro_g0.99|configs/simple_speaker_listener_macro.conf|2000000|gamma=0.99 log_std_init=0 end_on_comm_change=false"
@@ -111,36 +111,36 @@ HISTORY=(
   "spread_macro_plain_g0.99_cost2|configs/simple_spread_macro.conf|2000000|gamma=0.99 batch_size=3200 batch_size_end=0 avoid_radius=0 cost_limit=2 pd_kd=1"
 )
 
-# Issue 22's long-horizon tasks (--long-horizon). Sessions 13-14: each mode of each task got its
+# The long-horizon tasks (--long-horizon). Each mode of each task got its
 # starting config and three variants, seed 1 each (spread_100 four), the best seed 1 shipped (macro:
 # the best whose realized mean duration is at least 4 steps, what the targets ask) and trained with
 # 3 seeds; the winners replaced the starting configs of spread_100 primitive (lr 1e-3, from 7e-4),
 # spread_n6_50 primitive (gamma 0.95, from 0.9) and reference_100 primitive (10 epochs, from 15).
-# Session 16 swept spread_100 again (macro 62 runs, primitive 25: docs/results_long_horizon.md) and
+# A second sweep of spread_100 (macro 62 runs, primitive 25: docs/results_long_horizon.md)
 # shipped 4-step macro-actions (log_std_init=-1, waypoint_radius=0.75) and primitive's annealed
 # learning rate. The variants name what they change from the shipped configs, so each reproduces
 # its run. After training, the shipped spread_100 runs were evaluated on 1,000 episodes:
-#   bash scripts/eval1000.sh runs/long_horizon/spread100_{macro,primitive}/seed_{1,2,3}
+#   bash scripts/repro/eval1000.sh runs/long_horizon/spread100_{macro,primitive}/seed_{1,2,3}
 LONG_HORIZON=(
   "spread100_primitive|configs/simple_spread_100_primitive.conf|2000000|"
-  # the config shipped in sessions 16-17 (width 64), 3 seeds: the target rows until session 18
+  # an earlier shipped config (width 64), 3 seeds: the target rows until the current config
   "spread100_primitive_s17|configs/simple_spread_100_primitive.conf|2000000|hidden=64"
-  # the config shipped before session 16 (constant learning rate), 3 seeds
+  # an older shipped config (constant learning rate), 3 seeds
   "spread100_primitive_lrconst|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant eval_every_episodes=500 hidden=64"
   "spread100_macro|configs/simple_spread_100_macro.conf|2000000|"
-  # the config shipped in session 17 (width 64, constant learning rate, 10 epochs), 3 seeds: the
-  # target rows until session 18
+  # an earlier shipped config (width 64, constant learning rate, 10 epochs), 3 seeds: the
+  # target rows until the current config
   "spread100_macro_s17|configs/simple_spread_100_macro.conf|2000000|hidden=64 lr_schedule=constant ppo_epochs=10"
-  # the configs shipped in session 16 (4-step macro-actions all re-planning together; evaluation
-  # every 500 episodes), 3 seeds each: the target rows until session 17
+  # earlier shipped configs (4-step macro-actions all re-planning together; evaluation
+  # every 500 episodes), 3 seeds each: the target rows until the current config
   "spread100_macro_s16|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   "spread100_primitive_s16|configs/simple_spread_100_primitive.conf|2000000|eval_every_episodes=500 hidden=64"
-  # the shipped config with waypoints up to 0.5 away (session 16's first 4-step config), 3 seeds
+  # the shipped config with waypoints up to 0.5 away (the first 4-step config), 3 seeds
   "spread100_macro_m4_r0.5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   # the shipped config as the build of 4ecf490 trained it, with the pacing of a share per version
   # (rerun with a later build, this entry trains the pacing by consumption like the shipped one)
   "spread100_macro_pace_before|configs/simple_spread_100_macro.conf|2000000|stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
-  # the config shipped before session 16 (5-step macro-actions, the default initial noise), 3 seeds
+  # an older shipped config (5-step macro-actions, the default initial noise), 3 seeds
   "spread100_macro_m5|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   "spread100_primitive_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 lr=7e-4 critic_lr=7e-4 eval_every_episodes=500 hidden=64|1"
   "spread100_macro_learned8|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
@@ -150,7 +150,7 @@ LONG_HORIZON=(
   "spread100_macro_learned8_dc0.05|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 comm_hold_steps=5 reach_tolerance=0.01 learned_duration=true max_macro_steps=8 decision_cost=0.05 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_primitive_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4 eval_every_episodes=500 hidden=64|1"
   "spread100_macro_abs|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_mapping=absolute waypoint_scale=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
-  # session 16: the macro config's update schedule (constant batches instead of the growing one, the
+  # the macro config's update schedule (constant batches instead of the growing one, the
   # primitive winner's learning rate, more epochs), against as many primitive variants
   "spread100_macro_b1600|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size_end=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.5 log_std_init=0 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 batch_size=3200 batch_size_end=0 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
@@ -181,7 +181,7 @@ LONG_HORIZON=(
   "spread100_macro_lstd-1_kp5_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_lstd-1_kp5_r0.75|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=0.75 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_lstd-1_kp5_r1_h128|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_radius=1 hidden=128 stagger_start=false eval_every_episodes=500 lr_schedule=constant ppo_epochs=10|1"
-  # quadratic waypoints (waypoint_mapping=relative_quadratic, new this session): far waypoints for
+  # quadratic waypoints (waypoint_mapping=relative_quadratic): far waypoints for
   # the approach, fine ones near the agent
   "spread100_macro_quad_r1|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_quad_r1.5|configs/simple_spread_100_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=-1 pd_kp=5 pd_kd=1.5 waypoint_mapping=relative_quadratic waypoint_radius=1.5 stagger_start=false eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
@@ -211,16 +211,16 @@ LONG_HORIZON=(
   # pacing below episode granularity, docs/architecture.md)
   "spread100_macro_m4_r0.75_b3200|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=3200 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
   "spread100_macro_m4_r0.75_b4800|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=0.75 batch_size=4800 batch_size_end=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
-  # session 17: the avoidance push on the shipped 4-step config (collisions are a cost, not in the
+  # the avoidance push on the shipped 4-step config (collisions are a cost, not in the
   # score; the push keeps agents off landmarks closer than 2 x size + avoid_radius)
   "spread100_macro_m4_noavoid|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_m4_avoid0.05|configs/simple_spread_100_macro.conf|2000000|avoid_radius=0.05 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
-  # session 17: the min_time controller (full force, full braking, stops on the waypoint)
+  # the min_time controller (full force, full braking, stops on the waypoint)
   "spread100_macro_mt|configs/simple_spread_100_macro.conf|2000000|controller=min_time stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   # ... which lands exactly on its waypoint, so reach_tolerance 1e-9 ended macro-actions early (3.5
   # steps in training): with reach_tolerance=0 (new: reaching never ends one) every one is 4 steps
   "spread100_macro_mt_rt0|configs/simple_spread_100_macro.conf|2000000|controller=min_time reach_tolerance=0 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
-  # session 17: GAE's lambda applies per macro-action (lambda 0.95 over 4-step macro-actions is
+  # GAE's lambda applies per macro-action (lambda 0.95 over 4-step macro-actions is
   # 0.987 per primitive step); minibatches; clipping. Primitive: the same lambdas.
   # stagger_start (new): the agents' 4-step macro-actions re-plan at different steps
   "spread100_macro_stagger|configs/simple_spread_100_macro.conf|2000000|stagger_start=true max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10"
@@ -232,7 +232,7 @@ LONG_HORIZON=(
   "spread100_macro_gae0.9|configs/simple_spread_100_macro.conf|2000000|gae_lambda=0.9 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_mb4|configs/simple_spread_100_macro.conf|2000000|num_minibatches=4 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
   "spread100_macro_clip0.3|configs/simple_spread_100_macro.conf|2000000|clip=0.3 stagger_start=false max_macro_steps=4 comm_hold_steps=4 eval_every_episodes=500 hidden=64 lr_schedule=constant ppo_epochs=10|1"
-  # session 18: the learning-rate schedule that gave primitive its last 0.012 (linear to 0 at the
+  # the learning-rate schedule that gave primitive its last 0.012 (linear to 0 at the
   # budget), the width, entropy, epochs and initial noise on the shipped 4-step config, 3 seeds each
   "spread100_macro_lrlin|configs/simple_spread_100_macro.conf|2000000|lr_schedule=linear hidden=64 ppo_epochs=10"
   "spread100_macro_lr1e-3_lrlin|configs/simple_spread_100_macro.conf|2000000|lr=1e-3 critic_lr=1e-3 lr_schedule=linear hidden=64 ppo_epochs=10"
@@ -252,7 +252,7 @@ LONG_HORIZON=(
   "spread100_macro_h128_lrlin_e5_mb1|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 num_minibatches=1"
   "spread100_macro_h128_lrlin_e5_lr1e-3|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 lr=1e-3 critic_lr=1e-3"
   "spread100_macro_h128_lrlin_e5_bend14400|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 batch_size_end=14400"
-  # ... with the session-17 single-seed gains (a weaker avoidance push, GAE lambda 0.9), 6 epochs,
+  # ... with the earlier single-seed gains (a weaker avoidance push, GAE lambda 0.9), 6 epochs,
   # less entropy
   "spread100_macro_h128_lrlin_e5_avoid0.05|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 avoid_radius=0.05"
   "spread100_macro_h128_lrlin_e5_gae0.9|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 gae_lambda=0.9"
@@ -262,13 +262,13 @@ LONG_HORIZON=(
   "spread100_macro_h128_lrlin_e5_time|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 observe_time=on"
   "spread100_macro_h128_lrlin_e5_agentid|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 actor_agent_id=true"
   "spread100_macro_h128_lrlin_e5_clr1.5e-3|configs/simple_spread_100_macro.conf|2000000|hidden=128 lr_schedule=linear ppo_epochs=5 critic_lr=1.5e-3"
-  # ... on the shipped config (session 18's): smaller policy steps (clip 0.15, a KL stop at 0.01),
+  # ... on the shipped config: smaller policy steps (clip 0.15, a KL stop at 0.01),
   # less initial noise, waypoints up to 1 away
   "spread100_macro_s18_clip0.15|configs/simple_spread_100_macro.conf|2000000|clip=0.15"
   "spread100_macro_s18_tkl0.01|configs/simple_spread_100_macro.conf|2000000|target_kl=0.01"
   "spread100_macro_s18_lstd-1.5|configs/simple_spread_100_macro.conf|2000000|log_std_init=-1.5"
   "spread100_macro_s18_r1|configs/simple_spread_100_macro.conf|2000000|waypoint_radius=1"
-  # session 18: primitive's own axes for the same tuning budget as macro's (macro had 58 spread_100
+  # primitive's own axes for the same tuning budget as macro's (macro had 58 spread_100
   # configs, primitive 22): clipping, entropy, learning rates (actor and critic), batch, epochs,
   # width, depth, activation, GAE, KL stop, gradient norm, value-loss settings, agent id, feature
   # norm, observed time, envs, entropy schedule, gamma, policy lag; seed 1 each
@@ -310,7 +310,7 @@ LONG_HORIZON=(
   # episodes, shipped now (its 3 seeds are spread100_primitive's)
   "spread100_primitive_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99 eval_every_episodes=500 hidden=64|1"
   "spread100_primitive_gae0.9|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.9 eval_every_episodes=500 hidden=64|1"
-  # session 16: primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
+  # primitive over the hyperparameter axes the macro sweep covered (batch, learning rate,
   # epochs, noise, annealing, width)
   "spread100_primitive_b3200|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size=3200 eval_every_episodes=500 hidden=64|1"
   "spread100_primitive_bgrow|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant batch_size_end=9600 eval_every_episodes=500 hidden=64|1"
@@ -327,10 +327,10 @@ LONG_HORIZON=(
   "spread100_primitive_3s_lr7e-4|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant lr=7e-4 critic_lr=7e-4 eval_every_episodes=500 hidden=64"
   "spread100_primitive_3s_g0.95|configs/simple_spread_100_primitive.conf|2000000|lr_schedule=constant gamma=0.95 eval_every_episodes=500 hidden=64"
   "spread_n6_50_primitive|configs/simple_spread_n6_50_primitive.conf|2000000|"
-  # session 18's shipped config (constant learning rates)
+  # the shipped config (constant learning rates)
   "spread_n6_50_primitive_s18|configs/simple_spread_n6_50_primitive.conf|2000000|lr_schedule=constant"
   "spread_n6_50_macro|configs/simple_spread_n6_50_macro.conf|2000000|"
-  # the config shipped until session 18 (5-step holds, width 64, 10 epochs, constant rates), 3 seeds
+  # the config shipped before the current one (5-step holds, width 64, 10 epochs, constant rates), 3 seeds
   "spread_n6_50_macro_s17|configs/simple_spread_n6_50_macro.conf|2000000|max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant"
   "spread_n6_50_primitive_g0.9|configs/simple_spread_n6_50_primitive.conf|2000000|gamma=0.9 lr_schedule=constant|1"
   "spread_n6_50_macro_learned8|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
@@ -338,9 +338,9 @@ LONG_HORIZON=(
   "spread_n6_50_macro_wp|configs/simple_spread_n6_50_macro.conf|2000000|observe_waypoints=on max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
   "spread_n6_50_primitive_mb2|configs/simple_spread_n6_50_primitive.conf|2000000|num_minibatches=2 gamma=0.9 lr_schedule=constant|1"
   "spread_n6_50_macro_learned8_dc0.05|configs/simple_spread_n6_50_macro.conf|2000000|learned_duration=true max_macro_steps=8 decision_cost=0.05 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
-  # session 16: the lower initial noise of the other tasks' findings
+  # the lower initial noise of the other tasks' findings
   "spread_n6_50_macro_lstd-1|configs/simple_spread_n6_50_macro.conf|2000000|log_std_init=-1 max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 waypoint_radius=0.5 hidden=64 ppo_epochs=10 lr_schedule=constant|1"
-  # session 18: spread_100's shipped macro settings (holds never ended early, the lower noise,
+  # spread_100's shipped macro settings (holds never ended early, the lower noise,
   # waypoints up to 0.75, width 128, 5 epochs, the linear schedule) with 5-step caps are shipped
   # now (their 3 seeds are spread_n6_50_macro's); the last three alone
   # ... with 4-step caps as on spread_100: 50 steps in 4-step holds end in a 2-step flush (3.85
@@ -348,12 +348,12 @@ LONG_HORIZON=(
   "spread_n6_50_macro_m4|configs/simple_spread_n6_50_macro.conf|2000000|max_macro_steps=4 comm_hold_steps=4"
   "spread_n6_50_macro_h128_lrlin_e5|configs/simple_spread_n6_50_macro.conf|2000000|hidden=128 ppo_epochs=5 lr_schedule=linear max_macro_steps=5 comm_hold_steps=5 reach_tolerance=0.01 log_std_init=0 waypoint_radius=0.5|1"
   "reference100_primitive|configs/simple_reference_100_primitive.conf|2000000|"
-  # the config shipped in session 16 (width 64), 3 seeds
+  # an earlier shipped config (width 64), 3 seeds
   "reference100_primitive_s16|configs/simple_reference_100_primitive.conf|2000000|hidden=64"
   "reference100_macro|configs/simple_reference_100_macro.conf|2000000|"
-  # the config shipped in session 16 (Gaussian comm, macro-actions ended on reaching), 3 seeds
+  # an earlier shipped config (Gaussian comm, macro-actions ended on reaching), 3 seeds
   "reference100_macro_s16|configs/simple_reference_100_macro.conf|2000000|comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01"
-  # the config shipped before session 16 (the default initial noise), 3 seeds
+  # an older shipped config (the default initial noise), 3 seeds
   "reference100_macro_lstd0|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01"
   "reference100_primitive_g0.95|configs/simple_reference_100_primitive.conf|2000000|gamma=0.95 ppo_epochs=15 hidden=64|1"
   "reference100_macro_learned8|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 learned_duration=true max_macro_steps=8 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
@@ -364,16 +364,16 @@ LONG_HORIZON=(
   "reference100_macro_wp|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 observe_waypoints=on comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
   "reference100_primitive_mb2|configs/simple_reference_100_primitive.conf|2000000|num_minibatches=2 ppo_epochs=15 hidden=64|1"
   "reference100_macro_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=0 comm_head=categorical end_on_comm_change=false reach_tolerance=0.01|1"
-  # session 16: spread_100's findings (the lower initial noise, log_std_init=-1: shipped, its 3
+  # spread_100's findings (the lower initial noise, log_std_init=-1: shipped, its 3
   # seeds are reference100_macro's; with 4-step holds and waypoints up to 0.75)
   "reference100_macro_lstd-1_catcomm|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical end_on_comm_change=false reach_tolerance=0.01|1"
-  # session 17: a macro-action also ends when the heard comm changes (end_on_comm_change)
+  # a macro-action also ends when the heard comm changes (end_on_comm_change)
   "reference100_macro_ecc|configs/simple_reference_100_macro.conf|2000000|end_on_comm_change=true comm_head=gaussian reach_tolerance=0.01|1"
   "reference100_macro_catcomm_ecc|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true reach_tolerance=0.01|1"
   # ... and with reaching ending one (reach_tolerance 0.01) but longer caps
   "reference100_macro_catcomm_ecc_m6|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true max_macro_steps=6 reach_tolerance=0.01|1"
   "reference100_macro_catcomm_ecc_m8|configs/simple_reference_100_macro.conf|2000000|comm_head=categorical end_on_comm_change=true max_macro_steps=8 reach_tolerance=0.01|1"
-  # session 17: primitive over the axes of the spread_100 sweeps (macro had 22 reference_100 runs,
+  # primitive over the axes of the spread_100 sweeps (macro had 22 reference_100 runs,
   # primitive 7): learning rate and its schedule, batch, entropy, GAE, width, clipping, envs, epochs
   "reference100_primitive_lr1e-3|configs/simple_reference_100_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3 hidden=64|1"
   "reference100_primitive_lrlin|configs/simple_reference_100_primitive.conf|2000000|lr_schedule=linear hidden=64|1"
@@ -389,7 +389,7 @@ LONG_HORIZON=(
   "reference100_macro_lstd-2|configs/simple_reference_100_macro.conf|2000000|log_std_init=-2 comm_head=gaussian end_on_comm_change=false reach_tolerance=0.01|1"
   # ... the categorical comm head with the lower noise, reaching never ending a macro-action early
   # (every one 5 steps, in evaluation too), 3 seeds
-  # session 18: spread_100's findings (width 128, linear schedule) and faster early learning (the
+  # spread_100's findings (width 128, linear schedule) and faster early learning (the
   # env steps to 0.7: a larger learning rate, smaller batches, more entropy for the comm head), 3 seeds
   "reference100_macro_h128|configs/simple_reference_100_macro.conf|2000000|hidden=128"
   "reference100_macro_h128_lrlin|configs/simple_reference_100_macro.conf|2000000|hidden=128 lr_schedule=linear"
@@ -399,22 +399,22 @@ LONG_HORIZON=(
   "reference100_macro_lstd-1_catcomm_rt|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 comm_head=categorical reach_tolerance=1e-9 end_on_comm_change=false"
   "reference100_macro_spread16|configs/simple_reference_100_macro.conf|2000000|log_std_init=-1 max_macro_steps=4 comm_hold_steps=4 reach_tolerance=1e-9 waypoint_radius=0.75 comm_head=gaussian end_on_comm_change=false|1"
   # the 25-step comm tasks (their primitive runs and the shipped macro ones are docs/results.md's,
-  # in docs/data/results_runs.json): the categorical comm head (sessions 13-14), with the default
-  # noise; each names what it changes from the configs shipped since session 17
+  # in docs/data/results_runs.json): the categorical comm head, with the default
+  # noise; each names what it changes from the configs shipped since then
   "reference_macro_catcomm|configs/simple_reference_macro.conf|2000000|log_std_init=0"
   "speaker_listener_macro_catcomm|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical log_std_init=0 end_on_comm_change=false"
-  # session 16: with the lower initial noise of the long-horizon findings (reference: shipped since
-  # session 17, so its row is the shipped config's run by the session-16 binary)
+  # with the lower initial noise of the long-horizon findings (reference: shipped since,
+  # so its row is the shipped config's run by the binary before)
   "reference_macro_catcomm_lstd-1|configs/simple_reference_macro.conf|2000000|"
   "speaker_listener_macro_catcomm_lstd-1|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical end_on_comm_change=false"
-  # session 17: event-driven termination, the MacDec-POMDP condition: a listener's macro-action ends
+  # event-driven termination, the MacDec-POMDP condition: a listener's macro-action ends
   # when the comm it hears changes (its first one is chosen before the speaker's first word);
   # speaker_listener_macro_lstd-1_ecc is the config shipped since then (its rows here are of the
   # binary that chose it)
   "speaker_listener_macro_catcomm_lstd-1_ecc|configs/simple_speaker_listener_macro.conf|2000000|comm_head=categorical"
   "speaker_listener_macro_lstd-1_ecc|configs/simple_speaker_listener_macro.conf|2000000|"
   "reference_macro_catcomm_lstd-1_ecc|configs/simple_reference_macro.conf|2000000|end_on_comm_change=true|1"
-  # session 19: primitive's share of the tuning budget (issue 22 item 4): single-seed variants
+  # primitive's share of the tuning budget: single-seed variants
   # of the shipped primitive configs over their own axes, then 3-seed checks of the best
   "reference100_primitive_h128_lrlin|configs/simple_reference_100_primitive.conf|2000000|lr_schedule=linear|1"
   "reference100_primitive_h128_lr1e-3|configs/simple_reference_100_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3|1"
@@ -467,7 +467,7 @@ LONG_HORIZON=(
   "spread100_primitive_h96_gae0.99|configs/simple_spread_100_primitive.conf|2000000|gae_lambda=0.99|1"
   "spread100_primitive_h96_g0.85|configs/simple_spread_100_primitive.conf|2000000|gamma=0.85|1"
   "spread100_primitive_h96_g0.95|configs/simple_spread_100_primitive.conf|2000000|gamma=0.95|1"
-  # session 20: the rest of primitive spread_100's share (62 runs): the axes above that the width-96
+  # the rest of primitive spread_100's share (62 runs): the axes above that the width-96
   # config had not had yet, ...
   "spread100_primitive_h96_tkl0.02|configs/simple_spread_100_primitive.conf|2000000|target_kl=0.02|1"
   "spread100_primitive_h96_gn0.5|configs/simple_spread_100_primitive.conf|2000000|max_grad_norm=0.5|1"
@@ -526,7 +526,7 @@ LONG_HORIZON=(
   "spread100_primitive_h96_e7_mb2|configs/simple_spread_100_primitive.conf|2000000|ppo_epochs=7 num_minibatches=2|1"
   "spread100_primitive_w128_clip0.1|configs/simple_spread_100_primitive.conf|2000000|hidden=128 clip=0.1|1"
   "spread100_primitive_h96_clip0.1_e15|configs/simple_spread_100_primitive.conf|2000000|clip=0.1 ppo_epochs=15|1"
-  # the 25-step comm tasks: primitive variants, as many as macro got there in issue 22
+  # the 25-step comm tasks: primitive variants, as many as macro got there in the long-horizon sweep
   "reference_primitive_lrlin|configs/simple_reference_primitive.conf|2000000|lr_schedule=linear hidden=64|1"
   "reference_primitive_h128|configs/simple_reference_primitive.conf|2000000|hidden=128"
   "reference_primitive_lr1e-3|configs/simple_reference_primitive.conf|2000000|lr=1e-3 critic_lr=1e-3 hidden=64|1"
@@ -580,7 +580,7 @@ if [ "$report_only" -eq 0 ]; then
 fi
 
 if [ "$long_horizon" -eq 1 ]; then
-  MACMAPPO_BIN="$bin" python3 scripts/long_horizon_report.py "$runs" docs/results_long_horizon.md docs/data/long_horizon_runs.json
+  MACMAPPO_BIN="$bin" python3 scripts/repro/long_horizon_report.py "$runs" docs/results_long_horizon.md docs/data/long_horizon_runs.json
   echo "experiments: report in docs/results_long_horizon.md"
   exit 0
 fi
@@ -604,5 +604,5 @@ for p in "${PLOTS[@]}"; do
       --title "$task: $metric" > /dev/null 2>&1 || echo "experiments: plot $task $metric failed" >&2
   done
 done
-python3 scripts/results_report.py "$runs" docs/results.md docs/img docs/data/results_runs.json
+python3 scripts/repro/results_report.py "$runs" docs/results.md docs/img docs/data/results_runs.json
 echo "experiments: report in docs/results.md"

@@ -19,8 +19,10 @@ import os
 import subprocess
 import sys
 
-# anchors of issue 8 (upstream Python MPE, 2,000 episodes each): simple_spread N=3 team return
-SPREAD_RANDOM, SPREAD_ORACLE = -52.39, -13.23
+# the upstream anchors (Python MPE, 2,000 episodes each): simple_spread N=3 team return
+_UPSTREAM = json.load(open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "data",
+                                        "upstream_anchors.json")))["simple_spread"]
+SPREAD_RANDOM, SPREAD_ORACLE = _UPSTREAM["random"], _UPSTREAM["oracle"]
 
 
 def normalize(team_return):
@@ -42,7 +44,7 @@ def main():
     a = ap.parse_args()
     anchor = None
     if a.task is not None:
-        anchors = json.load(open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "data",
+        anchors = json.load(open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "data",
                                               "anchors.json")))
         if a.task not in anchors:
             sys.exit(f"eval_runs: --task {a.task} has no anchors (allowed: {', '.join(sorted(anchors))})")

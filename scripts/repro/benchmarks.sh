@@ -3,9 +3,9 @@
 # command with its JSON result (bench env, bench macro, bench pipeline) or, for training
 # throughput, the env steps/s of each run between its 10th and last update (metrics.csv).
 # Run it alone on the machine: throughput is only comparable within one run of this script.
-#   bash scripts/benchmarks.sh [--train-runs N] [--out FILE]
+#   bash scripts/repro/benchmarks.sh [--train-runs N] [--out FILE]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 train_runs=3
 out=docs/data/benchmarks.json
 while [ $# -gt 0 ]; do
@@ -24,8 +24,7 @@ results="$tmp/results.jsonl"
 # one JSON line per benchmark: {"command": ..., "result": ...}
 record() {
   local cmd="$1" json="$2"
-  python3 -c 'import json,sys; print(json.dumps({"command": sys.argv[1], "result": json.loads(sys.argv[2])}))' \
-    "$cmd" "$json" >> "$results"
+  python3 scripts/repro/summarize.py record "$cmd" "$json" >> "$results"
 }
 run_bench() {
   local args="$1"
@@ -50,30 +49,10 @@ for mode in macro primitive; do
     echo "benchmarks: macmappo $cmd (run $r)" >&2
     # shellcheck disable=SC2086
     "$bin" train --run-dir "$dir" ${cmd#train } > "$dir.log" 2>&1
-    rate="$(python3 - "$dir/metrics.csv" <<'PY'
-import csv, json, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-a, b = rows[9], rows[-1]
-steps = float(b["env_steps"]) - float(a["env_steps"])
-wall = float(b["wall_s"]) - float(a["wall_s"])
-print(json.dumps({"env_steps_per_second": steps / wall, "updates": len(rows),
-                  "median_update_s": sorted(float(r["update_s"]) for r in rows)[len(rows) // 2]}))
-PY
-)"
+    rate="$(python3 scripts/repro/summarize.py train-rate "$dir/metrics.csv")"
     record "macmappo $cmd (run $r; rate between update 10 and the last)" "$rate"
   done
 done
 
 mkdir -p "$(dirname "$out")"
-python3 - "$results" "$out" "$(sha256sum "$bin" | cut -d' ' -f1)" "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)" <<'PY'
-import json, platform, subprocess, sys, datetime
-rows = [json.loads(l) for l in open(sys.argv[1])]
-cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
-flags = next((l.split(":", 1)[1].split() for l in open("/proc/cpuinfo") if l.startswith("flags")), [])
-doc = {"date": datetime.date.today().isoformat(), "commit": sys.argv[4], "binary_sha256": sys.argv[3],
-       "cpu": cpu, "cores": subprocess.run(["nproc"], capture_output=True, text=True).stdout.strip(),
-       "avx512f": "avx512f" in flags, "benchmarks": rows}
-json.dump(doc, open(sys.argv[2], "w"), indent=1)
-open(sys.argv[2], "a").write("\n")
-print("benchmarks: wrote", sys.argv[2])
-PY
+python3 scripts/repro/summarize.py benchmarks "$results" "$out" "$(sha256sum "$bin" | cut -d' ' -f1)" "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
