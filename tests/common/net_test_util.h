@@ -7,8 +7,11 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
+#include <random>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace macmappo::common {
 
@@ -50,6 +53,69 @@ class HeldPort {
  private:
   int fd_ = -1;
   int port_ = -1;
+};
+
+// `count` consecutive TCP ports, each free on every address when drawn and held (bound, not
+// listening) until Release() or the end of this object: for a program that must be told its ports
+// (docker-compose's P..P+2, Slurm's daemons). A port the kernel hands out is no good for that:
+// once let go, any connection's own port or another port-0 bind may take it before the program
+// binds. These are drawn below the kernel's ephemeral range (ip_local_port_range), where neither
+// happens, so between Release() and the program's bind only another explicit bind could take one.
+class HeldPortRun {
+ public:
+  explicit HeldPortRun(int count) {
+    const int top = EphemeralLow() - count;  // the run ends below the ephemeral range
+    std::mt19937 draw(std::random_device{}());
+    std::uniform_int_distribution<int> base(kLowest, top);
+    for (int attempt = 0; attempt < 200 && fds_.empty(); ++attempt) {
+      const int first = base(draw);
+      for (int p = first; p < first + count; ++p) {
+        const int fd = BindAny(p);
+        if (fd < 0) break;
+        fds_.push_back(fd);
+      }
+      if (static_cast<int>(fds_.size()) == count) {
+        first_ = first;
+      } else {
+        Release();
+      }
+    }
+  }
+  ~HeldPortRun() { Release(); }
+  HeldPortRun(const HeldPortRun&) = delete;
+  HeldPortRun& operator=(const HeldPortRun&) = delete;
+
+  int first() const { return first_; }  // -1 when no free run was found
+  // Lets the ports go, for the program that is to bind them next.
+  void Release() {
+    for (const int fd : fds_) ::close(fd);
+    fds_.clear();
+  }
+
+ private:
+  static constexpr int kLowest = 10000;
+
+  // The first port of the kernel's ephemeral range (32768 when it cannot be read).
+  static int EphemeralLow() {
+    std::ifstream f("/proc/sys/net/ipv4/ip_local_port_range");
+    int low = 32768;
+    return (f >> low) && low > kLowest + 100 ? low : 32768;
+  }
+  // A socket bound to `port` on every address, or -1 when the port is taken.
+  static int BindAny(int port) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0) return -1;
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_ANY);
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0) return fd;
+    ::close(fd);
+    return -1;
+  }
+
+  std::vector<int> fds_;
+  int first_ = -1;
 };
 
 // The port of a bound tcp:// address ("tcp://127.0.0.1:4321" -> 4321).

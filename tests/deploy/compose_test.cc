@@ -96,11 +96,9 @@ TEST(DeployTest, EveryComposeModeResolvesAsDocumentedAndItsCommandsTrainOnLoopba
   ASSERT_EQ(Shell(kCli + " keygen --out " + (keys / "workers/compose").string()).first, 0);
   for (const std::string mode : {"keys", "insecure"}) {
     SCOPED_TRACE(mode);
-    int port = 0;
-    {
-      common::HeldPort p;  // a port the kernel just gave out, for the learner's P
-      port = p.port();
-    }
+    common::HeldPortRun ports(3);  // the learner's P, P+1 and P+2
+    ASSERT_GT(ports.first(), 0) << "no three consecutive free ports";
+    const int port = ports.first();
     const std::string env = "MACMAPPO_PORT=" + std::to_string(port) + " MACMAPPO_PORT_LAST=" + std::to_string(port + 2) +
                             " MACMAPPO_KEYS=" + keys.string() + " MACMAPPO_RUN=" + mode + " MACMAPPO_WORKERS=2";
     const json c = ComposeConfig(env, "deploy/docker-compose.yml",
@@ -132,6 +130,7 @@ TEST(DeployTest, EveryComposeModeResolvesAsDocumentedAndItsCommandsTrainOnLoopba
 
     // the resolved command lines, run here: learner (a small budget on top) and the worker launcher
     const std::string budget = "env_steps=12000 eval_every_episodes=0 checkpoint_every=2";
+    ports.Release();
     auto lp = std::make_unique<ChildProcess>(CommandLine(learner, tmp, keys, budget));
     ChildProcess wp(CommandLine(worker, tmp, keys));
     if (mode == "keys") {

@@ -13,6 +13,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -66,13 +67,14 @@ class OneNodeSlurm {
       why_ = "munged did not start: " + Slurp(dir_ / "munged.log");
       return;
     }
-    // two ports the kernel just gave out (released for slurmctld and slurmd to bind)
-    int ctld_port = 0, d_port = 0;
-    {
-      common::HeldPort a, b;
-      ctld_port = a.port();
-      d_port = b.port();
+    // two free ports, let go for slurmctld and slurmd to bind
+    common::HeldPortRun ports(2);
+    if (ports.first() < 0) {
+      failure_ = "no two consecutive free ports for slurmctld and slurmd";
+      return;
     }
+    const int ctld_port = ports.first(), d_port = ports.first() + 1;
+    ports.Release();
     char host[256] = {};
     ::gethostname(host, sizeof(host) - 1);
     node_ = std::string(host).substr(0, std::string(host).find('.'));
@@ -98,7 +100,10 @@ class OneNodeSlurm {
 
   ~OneNodeSlurm() {
     if (dir_.empty()) return;
-    if (ctld_) Sh(Env() + "scancel --full --quiet --partition=test > /dev/null 2>&1");
+    if (ctld_) {
+      Sh(Env() + "scancel --full --quiet --partition=test > /dev/null 2>&1");
+      WaitUntilNoJobIsLeft();
+    }
     slurmd_.reset();  // SIGKILL to each daemon's process group
     ctld_.reset();
     Sh("munged --stop --socket=" + socket().string() + " > /dev/null 2>&1");
@@ -134,6 +139,17 @@ class OneNodeSlurm {
       if (Sh(Env() + "sinfo -h -n " + node_ + " -o %T 2> /dev/null | grep -qx idle")) return;
     }
     failure_ = "the node did not become idle within 60 s";
+  }
+  // Waits (bounded: past Slurm's KillWait of 30 s) until the cancelled jobs have left the queue,
+  // that is until every job step's slurmstepd has stopped its processes and ended. The daemons are
+  // killed only after that: a slurmstepd still finishing a cancel outlives them, and so would the
+  // learner ranks it started.
+  void WaitUntilNoJobIsLeft() const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(45);
+    while (std::chrono::steady_clock::now() < until) {
+      if (Sh(Env() + "squeue -h -p test -o %i 2> /dev/null | (! grep -q .)")) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
   }
   // The end of a daemon's output on one line, for a skip reason.
   static std::string OneLineTail(std::string text, size_t chars) {
