@@ -242,7 +242,7 @@ UpdateStats Learner::UpdateStep(UpdateRecord* record) {
   st.assembly_s = Since(t_assembly);
   // PPO epochs over minibatches: with target_kl the chains meet after every epoch (its KL
   // decides whether the next runs); without, they run through all epochs with no barrier
-  MinibatchSteps steps(UpdateNetworks{*policy_, impl_->critics, impl_->n_critics, ActorOptimizers(), *impl_->critic_flat,
+  MinibatchSteps steps(UpdateNetworks{*policy_, impl_->critics, impl_->n_critics, impl_->actor_flat_ptrs(), *impl_->critic_flat,
                                       value_norms_, cost_value_norms_},
                        batch, roles, perms, ppo, entropy_coef, CriticShards(), config_.update_threads,
                        agreement ? &*agreement : nullptr, group_);
@@ -337,12 +337,6 @@ bool Learner::MovedTooFar(const EpochKl& kl, UpdateStats& st) {
     mean = EpochKl{g[0], g[1]};
   }
   return mean.steps > 0 && mean.sum / mean.steps > config_.ppo.target_kl;
-}
-
-std::vector<FlatAdam*> Learner::ActorOptimizers() const {
-  std::vector<FlatAdam*> out;
-  for (const auto& f : impl_->actor_flat) out.push_back(f.get());
-  return out;
 }
 
 void Learner::ConsumeBatch(UpdateStats& st) {

@@ -23,7 +23,6 @@
 namespace macmappo::learner {
 
 class BatchAgreement;
-class FlatAdam;
 class LearnerGroup;
 struct BatchFigures;
 struct EpochKl;
@@ -193,7 +192,6 @@ class Learner {
   void UpdateMultiplier(double episode_cost);
   // True when an epoch's mean KL (a group's: every rank's) exceeds target_kl.
   bool MovedTooFar(const EpochKl& kl, UpdateStats& st);
-  std::vector<FlatAdam*> ActorOptimizers() const;
   // Counts the batch (a group's: every rank's), bumps the version and drops the pending episodes.
   void ConsumeBatch(UpdateStats& st);
   std::vector<ValueNorm> value_norms_;  // one per critic

@@ -28,10 +28,15 @@ struct Learner::Impl {
   std::vector<std::unique_ptr<FlatAdam>> actor_flat;
   at::Generator shuffle_gen;                                      // minibatch permutations
 
-  // every network's optimizer: actors (role order), then the critic ensemble
-  std::vector<FlatAdam*> all_flat() const {
+  // the actors' optimizers, in role order
+  std::vector<FlatAdam*> actor_flat_ptrs() const {
     std::vector<FlatAdam*> out;
     for (const auto& f : actor_flat) out.push_back(f.get());
+    return out;
+  }
+  // every network's optimizer: the actors', then the critic ensemble's
+  std::vector<FlatAdam*> all_flat() const {
+    std::vector<FlatAdam*> out = actor_flat_ptrs();
     out.push_back(critic_flat.get());
     return out;
   }
