@@ -1,30 +1,32 @@
 add_subdirectory(nets)
 
-# macmappo::learner_core — returns, advantages, ValueNorm, fleet pacing and the worker registry,
-# no LibTorch (fast to build and test).
+# macmappo::learner_core — returns, advantages, ValueNorm, fleet pacing, the worker registry, the
+# group's configuration and the run's record (metrics.csv and TensorBoard, the progress line, the
+# episodes' figures). No LibTorch (fast to build and test; what these include cannot pull it in).
 macmappo_add_library(learner_core
   config.cc
+  episode_figures.cc
+  event_writer.cc
   fleet_pacer.cc
   gae.cc
+  group_config.cc
+  progress.cc
+  run_record.cc
   value_norm.cc
   worker_registry.cc
 )
-target_link_libraries(macmappo_learner_core PUBLIC macmappo::common)
+target_link_libraries(macmappo_learner_core PUBLIC macmappo::common PRIVATE spdlog::spdlog)
 
 # macmappo::learner — the PPO update, checkpoints (LibTorch).
 macmappo_add_library(learner
   batch_agreement.cc
   checkpoint.cc
-  episode_figures.cc
-  event_writer.cc
   flat_adam.cc
   group.cc
   group_auth.cc
   learner.cc
   minibatch_steps.cc
   ppo_loss.cc
-  progress.cc
-  run_record.cc
   server.cc
   update_batch.cc
   update_statistics.cc

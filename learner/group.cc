@@ -45,22 +45,6 @@ std::string Brief(const std::exception& e) {
 std::vector<uint8_t> Bytes(const std::string& s) { return std::vector<uint8_t>(s.begin(), s.end()); }
 std::string String(const std::vector<uint8_t>& b) { return std::string(b.begin(), b.end()); }
 
-// tcp://HOST:PORT -> (HOST, PORT); throws std::invalid_argument
-std::pair<std::string, int> ParseAddress(const std::string& a) {
-  const std::string bad = "--group '" + a + "': expected tcp://HOST:PORT (rank 0's host and a port for the group's store)";
-  if (a.rfind("tcp://", 0) != 0) throw std::invalid_argument(bad);
-  const std::string rest = a.substr(6);
-  const size_t colon = rest.rfind(':');
-  if (colon == std::string::npos || colon == 0 || colon + 1 == rest.size()) throw std::invalid_argument(bad);
-  std::string host = rest.substr(0, colon);
-  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
-  const std::string port = rest.substr(colon + 1);
-  if (port.find_first_not_of("0123456789") != std::string::npos || port.size() > 5) throw std::invalid_argument(bad);
-  const int p = std::stoi(port);
-  if (p > 65535) throw std::invalid_argument(bad);
-  return {host, p};
-}
-
 // This machine's address on the route to host:port (the interface Gloo listens on for its peers).
 std::string LocalAddressTowards(const std::string& host, int port) {
   addrinfo hints{};
@@ -109,30 +93,11 @@ c10::intrusive_ptr<c10d::TCPStore> Connect(const std::string& host, int port, Ms
 
 }  // namespace
 
-void ValidateGroupConfig(const GroupConfig& g) {
-  if (g.size < 1 || g.size > 1024) {
-    throw std::invalid_argument("--group-size " + std::to_string(g.size) + ": allowed 1 to 1024");
-  }
-  if (g.rank < 0 || g.rank >= g.size) {
-    throw std::invalid_argument("--rank " + std::to_string(g.rank) + ": allowed 0 to --group-size - 1 (" +
-                                std::to_string(g.size - 1) + ")");
-  }
-  if (!(g.timeout_s >= 1.0 && g.timeout_s <= 86400.0)) {
-    throw std::invalid_argument("--group-timeout " + std::to_string(g.timeout_s) + ": allowed 1 to 86400 s");
-  }
-  if (!g.enabled()) return;
-  const auto [host, port] = ParseAddress(g.address);
-  if (port == 0 && g.rank != 0) {
-    throw std::invalid_argument("--group " + g.address + ": port 0 (any free port) is for rank 0 only; give the "
-                                "other ranks the port rank 0 logged");
-  }
-}
-
 LearnerGroup::LearnerGroup(const GroupConfig& config, const common::KeyValues& identity,
                            const std::function<void(const std::string&)>& on_bound)
     : config_(config) {
   ValidateGroupConfig(config_);
-  std::tie(host_, port_) = ParseAddress(config_.address);
+  std::tie(host_, port_) = ParseGroupAddress(config_.address);
   local_ip_ = LocalAddressTowards(host_, port_);
   const Ms timeout = ToMs(config_.timeout_s);
   try {

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "common/kv.h"
+#include "learner/group_config.h"
 
 namespace c10d {
 class ProcessGroupGloo;
@@ -31,20 +32,6 @@ class Store;
 }  // namespace c10d
 
 namespace macmappo::learner {
-
-struct GroupConfig {
-  std::string address;     // tcp://HOST:PORT where rank 0 serves the store; port 0 (rank 0 only): a free one
-  int size = 1;            // ranks, >= 1 (1: no group)
-  int rank = 0;            // this process, in [0, size)
-  double timeout_s = 60.0; // bound on joining and on every collective [s]
-  // the group's shared secret (--group-secret; "": none): every rank proves it when it joins and
-  // rank 0 proves it back; a process without it is refused and the group waits on for the rank
-  std::string secret;
-  bool enabled() const { return size > 1; }
-};
-
-// Throws std::invalid_argument naming the flag and what is allowed.
-void ValidateGroupConfig(const GroupConfig& g);
 
 // A collective or the rendezvous did not complete: a rank is lost (-1: not known).
 class GroupError : public std::runtime_error {

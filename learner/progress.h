@@ -8,7 +8,7 @@
 #include <string>
 #include <utility>
 
-#include "learner/learner.h"
+#include "learner/update_stats.h"
 
 namespace macmappo::learner {
 

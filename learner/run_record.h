@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "learner/event_writer.h"
-#include "learner/learner.h"
+#include "learner/update_stats.h"
 
 namespace macmappo::learner {
 

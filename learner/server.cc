@@ -16,6 +16,7 @@
 #include "learner/checkpoint.h"
 #include "learner/episode_figures.h"
 #include "learner/fleet_pacer.h"
+#include "learner/group.h"
 #include "learner/learner.h"
 #include "learner/progress.h"
 #include "learner/run_record.h"

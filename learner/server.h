@@ -15,7 +15,7 @@
 #include "common/task_spec.h"
 #include "common/transport.h"
 #include "learner/config.h"
-#include "learner/group.h"
+#include "learner/group_config.h"
 
 namespace macmappo::learner {
 

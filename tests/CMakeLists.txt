@@ -28,8 +28,12 @@ macmappo_add_test(actor_macro_test
 
 macmappo_add_test(learner_core_test
   SOURCES
+    learner/episode_figures_test.cc
+    learner/event_writer_test.cc
     learner/fleet_pacer_test.cc
     learner/gae_test.cc
+    learner/progress_test.cc
+    learner/run_record_test.cc
     learner/worker_registry_test.cc
   LIBS macmappo::learner_core)
 
@@ -37,17 +41,13 @@ macmappo_add_test(learner_test
   SOURCES
     learner/nets/networks_test.cc
     common/policy/eigen_actor_vs_torch_test.cc
-    learner/event_writer_test.cc
     learner/group_test.cc
     learner/nets/act_norm_test.cc
     learner/nets/critic_ensemble_test.cc
     learner/learner_test.cc
     learner/learner_wiring_test.cc
     learner/learning_test.cc
-    learner/run_record_test.cc
     learner/batch_agreement_test.cc
-    learner/episode_figures_test.cc
-    learner/progress_test.cc
     learner/update_batch_test.cc
     learner/update_statistics_test.cc
   LIBS macmappo::learner macmappo::actor_worker nlohmann_json::nlohmann_json

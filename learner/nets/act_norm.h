@@ -8,9 +8,9 @@
 
 #include <torch/torch.h>
 
-namespace macmappo::learner {
+#include "learner/nets/norm_act.h"
 
-enum class NormAct { kNone, kTanh, kRelu };
+namespace macmappo::learner {
 
 // Differentiable in z, w and b; z float32, any leading shape whose row count is a multiple of G.
 torch::Tensor ActLayerNorm(const torch::Tensor& z, const torch::Tensor& w, const torch::Tensor& b, NormAct act);

@@ -9,7 +9,7 @@
 #include <cstdint>
 
 #include "common/target_clones.h"
-#include "learner/nets/act_norm.h"
+#include "learner/nets/norm_act.h"
 
 namespace macmappo::learner {
 
