@@ -65,7 +65,11 @@ TEST(FleetRuntimeTest, WorkersJoinLeaveAndDieAndTheLearnerRestartsUnderThem) {
   const std::string keys = " --run-dir " + run.string() +
                            " --auto-resume env_steps=3000000 batch_size=1000 num_envs=4 ppo_epochs=1 "
                            "eval_every_episodes=0 checkpoint_every=10 worker_timeout_s=4";
-  PipedChild first(kCli + " learner --bind tcp://127.0.0.1:0" + keys);
+  // ports the restarted learner binds again (below the ephemeral range: nothing takes them meanwhile)
+  common::HeldPortRun ports(3);
+  ASSERT_GT(ports.first(), 0) << "no three consecutive free ports";
+  ports.Release();
+  PipedChild first(kCli + " learner --bind tcp://127.0.0.1:" + std::to_string(ports.first()) + keys);
   const std::string addr = first.BoundAddress();
   ASSERT_FALSE(addr.empty()) << first.log();
   const std::string worker = kCli + " worker --connect " + addr + " --learner-timeout 3";
@@ -120,7 +124,10 @@ TEST(FleetRuntimeTest, AWorkerThatFirstJoinsAResumedLearnerTakesNoReturningWorke
     const std::string args = " --run-dir " + run.string() +
                              " updates=100000 checkpoint_every=1 batch_size=1000 num_envs=4 ppo_epochs=1 "
                              "eval_every_episodes=0 env_steps=0";
-    PipedChild first(kCli + " learner --bind tcp://127.0.0.1:0" + args);
+    common::HeldPortRun ports(3);  // bound again by the restarted learner (net_test_util.h: why these)
+    ASSERT_GT(ports.first(), 0) << "no three consecutive free ports";
+    ports.Release();
+    PipedChild first(kCli + " learner --bind tcp://127.0.0.1:" + std::to_string(ports.first()) + args);
     const std::string addr = first.BoundAddress();
     ASSERT_FALSE(addr.empty()) << first.log();
     PipedChild w0(kCli + " worker --connect " + addr + " --learner-timeout 60");

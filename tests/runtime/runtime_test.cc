@@ -174,9 +174,12 @@ TEST(RuntimeTest, LearnerKilledAndResumedWorkersReconnectByThemselves) {
                                    "ppo_epochs=2 eval_every_episodes=0 env_steps=0";
   // both workers registered with the first learner (it paces whichever are there:
   // --expected-workers is only a hint) before it is killed past update 5
-  PipedChild first(kCli + " learner --bind tcp://127.0.0.1:0" + learner_args);
-  // the restarted learner binds the address the first one got (the kernel chose it; between the
-  // kill and the restart another process could take it, which this test accepts as unlikely)
+  // the restarted learner binds the first one's address again: ports below the kernel's ephemeral
+  // range, which no connection's own port or port-0 bind takes in between
+  common::HeldPortRun ports(3);
+  ASSERT_GT(ports.first(), 0) << "no three consecutive free ports";
+  ports.Release();
+  PipedChild first(kCli + " learner --bind tcp://127.0.0.1:" + std::to_string(ports.first()) + learner_args);
   const std::string addr = first.BoundAddress();
   ASSERT_FALSE(addr.empty()) << first.log();
   const std::string learner_cmd = kCli + " learner --bind " + addr + learner_args;
